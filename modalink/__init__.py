@@ -1,0 +1,3 @@
+"""modalink: kineto-elastodynamics of linkage mechanisms."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,408 @@
+"""Frozen data types of a scene: structure, mechanism and requested analyses.
+
+Everything here is plain validated data, built by :func:`modalink.scene.load_scene` (or
+:func:`modalink.scene.parse_scene`) from a TOML file following INTERFACE §1. Nothing here
+assembles or solves; :meth:`Scene.at` hands the scene to :mod:`modalink.assembly`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from modalink.assembly.configuration import Configuration
+
+__all__ = [
+    "DOF_NAMES",
+    "AnalysisRequests",
+    "BeamTheory",
+    "Body",
+    "Damping",
+    "DofName",
+    "Drive",
+    "Element",
+    "Guide",
+    "Hinge",
+    "Joint",
+    "Load",
+    "MassType",
+    "Material",
+    "Mechanism",
+    "ModalOptions",
+    "ModelOptions",
+    "ModesAnalysis",
+    "OutputRequest",
+    "PointMass",
+    "RigidLink",
+    "Scene",
+    "Section",
+    "Support",
+    "SweepAnalysis",
+    "TimeFunction",
+    "TransientAnalysis",
+]
+
+DofName = Literal["ux", "uy", "uz", "rx", "ry", "rz"]
+DOF_NAMES: tuple[DofName, ...] = ("ux", "uy", "uz", "rx", "ry", "rz")
+BeamTheory = Literal["euler-bernoulli", "timoshenko"]
+MassType = Literal["consistent", "lumped"]
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class ModelOptions:
+    """Modelling assumptions of the whole scene (INTERFACE ``[model]``)."""
+
+    beam_theory: BeamTheory = "euler-bernoulli"
+    mass: MassType = "consistent"
+    rotary_inertia: bool = True
+    gravity: Vec3 = (0.0, 0.0, 0.0)
+
+    def describe(self) -> str:
+        """One line stating the assumptions, for every output and report."""
+        beam = "Euler-Bernoulli" if self.beam_theory == "euler-bernoulli" else "Timoshenko"
+        if self.mass == "lumped":
+            mass = "lumped mass " + (
+                "with rotary inertia" if self.rotary_inertia else "without rotary inertia"
+            )
+        else:
+            mass = "consistent mass"
+        return f"{beam} beams, {mass}, gravity {list(self.gravity)} m/s^2"
+
+
+@dataclass(frozen=True, slots=True)
+class Material:
+    """An isotropic linear-elastic material."""
+
+    name: str
+    E: float
+    G: float
+    rho: float
+    nu: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Section:
+    """Cross-section properties in the element's local axes (y: width, z: height).
+
+    ``Iy`` is the second moment about local y (bending in the local x-z plane), ``Iz`` about
+    local z; ``shear_area_y`` goes with shear along local y (bending about z).
+    """
+
+    name: str
+    shape: str
+    A: float
+    Iy: float
+    Iz: float
+    J: float
+    Ip: float
+    shear_area_y: float
+    shear_area_z: float
+
+
+@dataclass(frozen=True, slots=True)
+class Element:
+    """A two-node beam element as written in the scene (before subdivision)."""
+
+    id: int
+    nodes: tuple[int, int]
+    section: str
+    material: str
+    vecxz: Vec3 | None = None
+    subdivide: int = 1
+
+
+@dataclass(frozen=True, slots=True)
+class Support:
+    """Fixed global DOFs at a node."""
+
+    node: int
+    fixed: tuple[DofName, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Guide:
+    """The node may translate only along ``direction`` (unit vector); rotations stay free."""
+
+    node: int
+    direction: Vec3
+
+
+@dataclass(frozen=True, slots=True)
+class Hinge:
+    """A revolute release: the listed element ends at ``node`` rotate freely about ``axis``."""
+
+    node: int
+    axis: Vec3
+    elements: tuple[int, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class RigidLink:
+    """``slave`` follows ``master`` as a rigid body (all six DOFs)."""
+
+    master: int
+    slave: int
+
+
+@dataclass(frozen=True, slots=True)
+class PointMass:
+    """A point mass with optional rotary inertia (global axes) at a node."""
+
+    node: int
+    mass: float
+    inertia: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class TimeFunction:
+    """Time dependence of a load: constant, step, ramp, piecewise-linear table or harmonic."""
+
+    kind: Literal["constant", "step", "ramp", "table", "harmonic"] = "constant"
+    table: tuple[tuple[float, float], ...] = ()
+    frequency_hz: float = 0.0
+    phase_deg: float = 0.0
+
+    def __call__(self, t: float | NDArray[np.float64]) -> NDArray[np.float64]:
+        """Evaluate the factor at time(s) ``t``."""
+        tt = np.asarray(t, dtype=float)
+        if self.kind == "constant":
+            return np.ones_like(tt)
+        if self.kind == "step":
+            return (tt >= 0.0).astype(float)
+        if self.kind == "ramp":
+            return np.maximum(tt, 0.0)
+        if self.kind == "table":
+            ts = np.array([p[0] for p in self.table])
+            fs = np.array([p[1] for p in self.table])
+            return np.interp(tt, ts, fs)
+        phase = math.radians(self.phase_deg)
+        return np.sin(2.0 * math.pi * self.frequency_hz * tt + phase)
+
+    @property
+    def piecewise_linear(self) -> bool:
+        """Whether the factor is linear between any two time steps (exact modal integration)."""
+        return self.kind in ("constant", "ramp")
+
+
+@dataclass(frozen=True, slots=True)
+class Load:
+    """A nodal force and moment (global axes) scaled by a time function."""
+
+    node: int
+    force: Vec3 = (0.0, 0.0, 0.0)
+    moment: Vec3 = (0.0, 0.0, 0.0)
+    time: TimeFunction = field(default_factory=TimeFunction)
+
+
+@dataclass(frozen=True, slots=True)
+class Damping:
+    """Damping model: none, Rayleigh, Rayleigh fitted to two modes' ratios, or modal."""
+
+    kind: Literal["none", "rayleigh", "ratios", "modal"] = "none"
+    alpha: float = 0.0
+    beta: float = 0.0
+    xi: tuple[float, ...] = ()
+    modes: tuple[int, ...] = ()
+
+    def describe(self) -> str:
+        """One line stating the damping assumption, for every output and report."""
+        if self.kind == "none":
+            return "no damping (C = 0)"
+        if self.kind == "rayleigh":
+            return f"Rayleigh damping C = {self.alpha:g} M + {self.beta:g} K"
+        if self.kind == "ratios":
+            pairs = ", ".join(
+                f"xi={x:g} on mode {m}" for x, m in zip(self.xi, self.modes, strict=True)
+            )
+            return f"Rayleigh damping fitted to {pairs}"
+        return f"classical modal damping, xi = {self.xi[0]:g} for every mode"
+
+
+# ----------------------------------------------------------------------------- mechanism
+
+
+@dataclass(frozen=True, slots=True)
+class Body:
+    """A rigid body of the mechanism: the elements that move with it."""
+
+    name: str
+    elements: tuple[int, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Joint:
+    """A revolute or prismatic joint between two bodies (``"ground"`` is the fixed frame).
+
+    Revolute joints use ``node`` and ``axis``; prismatic joints use ``nodes`` (the contact
+    nodes of the second body on the guide) and ``direction``.
+    """
+
+    name: str
+    type: Literal["revolute", "prismatic"]
+    bodies: tuple[str, str]
+    node: int | None = None
+    axis: Vec3 | None = None
+    nodes: tuple[int, ...] = ()
+    direction: Vec3 | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Drive:
+    """The driven joint: θ(t) = θ0 + ω t + ε t²/2."""
+
+    joint: str
+    omega: float
+    epsilon: float = 0.0
+    theta0: float = 0.0
+    locked: bool = True
+
+    def theta(self, t: float) -> float:
+        """Crank angle at time ``t``."""
+        return self.theta0 + self.omega * t + 0.5 * self.epsilon * t * t
+
+
+@dataclass(frozen=True, slots=True)
+class Mechanism:
+    """Bodies, joints and the drive of a mechanism (INTERFACE §1.1)."""
+
+    bodies: tuple[Body, ...]
+    joints: tuple[Joint, ...]
+    drive: Drive
+
+    def body_of_element(self) -> dict[int, str]:
+        """Map element id -> body name."""
+        return {e: b.name for b in self.bodies for e in b.elements}
+
+    def joint(self, name: str) -> Joint:
+        """The joint called ``name``."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise KeyError(name)
+
+
+# ----------------------------------------------------------------------------- analyses
+
+
+@dataclass(frozen=True, slots=True)
+class ModesAnalysis:
+    """``[analysis.modes]``."""
+
+    count: int = 10
+    solver: Literal["subspace", "arpack", "slepc", "dense"] = "subspace"
+    tolerance: float = 1e-10
+
+
+@dataclass(frozen=True, slots=True)
+class SweepAnalysis:
+    """``[analysis.sweep]``: frequencies per crank position (angles in degrees)."""
+
+    start_deg: float = 0.0
+    stop_deg: float = 357.0
+    step_deg: float = 3.0
+    count: int = 10
+
+
+@dataclass(frozen=True, slots=True)
+class ModalOptions:
+    """Options of the modal path of a transient."""
+
+    count: int | Literal["all"] = 20
+    static_correction: bool = True
+    integration: Literal["newmark", "exact"] = "newmark"
+
+
+@dataclass(frozen=True, slots=True)
+class OutputRequest:
+    """Node DOFs whose time histories are written."""
+
+    node: int
+    dofs: tuple[DofName, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class TransientAnalysis:
+    """``[analysis.transient]``."""
+
+    dt: float
+    duration: float | None = None
+    revolutions: float | None = None
+    integrator: Literal["newmark", "hht", "generalized-alpha", "central-difference"] = "newmark"
+    gamma: float = 0.5
+    beta: float = 0.25
+    alpha: float = -0.05
+    rho_inf: float = 0.8
+    paths: tuple[Literal["direct", "modal"], ...] = ("direct", "modal")
+    modal: ModalOptions = field(default_factory=ModalOptions)
+    outputs: tuple[OutputRequest, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class AnalysisRequests:
+    """The analyses a scene asks for; ``None`` means not requested (not run)."""
+
+    modes: ModesAnalysis | None = None
+    sweep: SweepAnalysis | None = None
+    transient: TransientAnalysis | None = None
+    extra: Mapping[str, object] = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- scene
+
+
+@dataclass(frozen=True, slots=True)
+class Scene:
+    """A validated scene: the structure at θ0, optionally its mechanism, and the analyses.
+
+    Build it with :func:`modalink.scene.load_scene`; never mutate it. :meth:`at` gives the
+    elastic model at a crank angle as a new object.
+    """
+
+    file: str
+    title: str
+    model: ModelOptions
+    materials: Mapping[str, Material]
+    sections: Mapping[str, Section]
+    nodes: Mapping[int, Vec3]
+    elements: tuple[Element, ...]
+    supports: tuple[Support, ...] = ()
+    guides: tuple[Guide, ...] = ()
+    hinges: tuple[Hinge, ...] = ()
+    rigid_links: tuple[RigidLink, ...] = ()
+    masses: tuple[PointMass, ...] = ()
+    loads: tuple[Load, ...] = ()
+    damping: Damping = field(default_factory=Damping)
+    mechanism: Mechanism | None = None
+    analysis: AnalysisRequests = field(default_factory=AnalysisRequests)
+
+    def element(self, element_id: int) -> Element:
+        """The element with id ``element_id``."""
+        for e in self.elements:
+            if e.id == element_id:
+                return e
+        raise KeyError(element_id)
+
+    def at(self, theta: float | None = None) -> Configuration:
+        """The elastic model at crank angle ``theta`` (rad; default θ0 or the fixed structure).
+
+        Parameters
+        ----------
+        theta
+            Crank angle in radians. ``None`` means the scene's own coordinates (θ0). A scene
+            without ``[mechanism]`` accepts only ``None``.
+
+        Returns
+        -------
+        Configuration
+            A new frozen object; the scene is not changed.
+        """
+        from modalink.assembly.configuration import configure
+
+        return configure(self, theta)
