@@ -82,7 +82,7 @@ class DofMap:
         hits = np.flatnonzero(self.node_ids == node_id)
         if len(hits) != 1:
             raise KeyError(node_id)
-        return 6 * int(hits[0]) + DOF_NAMES.index(dof)  # type: ignore[arg-type]
+        return 6 * int(hits[0]) + DOF_NAMES.index(dof)
 
 
 @dataclass(frozen=True)
@@ -162,8 +162,8 @@ def build_transformation(mesh: Mesh, constraints: ConstraintSet, file: str) -> T
         rows.append(np.array([n]))
         cols.append(np.array([n]))
         vals.append(np.array([1.0]))
-    for s, m in slave_of.items():
-        d = mesh.coords[s] - mesh.coords[m]
+    for slave, master in slave_of.items():
+        d = mesh.coords[slave] - mesh.coords[master]
         # u_s = u_m - S(d) θ_m with S(d) θ = d × θ;  θ_s = θ_m
         skew = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
         block = np.zeros((6, 6))
@@ -171,8 +171,8 @@ def build_transformation(mesh: Mesh, constraints: ConstraintSet, file: str) -> T
         block[:3, 3:] = -skew
         block[3:, 3:] = np.eye(3)
         r, c = np.nonzero(block)
-        rows.append(6 * s + r)
-        cols.append(6 * m + c)
+        rows.append(6 * slave + r)
+        cols.append(6 * master + c)
         vals.append(block[r, c])
     t_r = sp.csr_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_a, n_a)

@@ -229,13 +229,21 @@ def _describe(mesh: Mesh, motions: FreeMotions, k: int) -> str:
         int(mesh.node_ids[n]) for n in nodes
     ]
     who = f"nodes {_ranges(ids)}" if len(ids) > 1 else f"node {ids[0]}"
-    if len(moving) > 1:
-        return (
-            f"{who} can move without deforming any element "
-            f"(a mechanism of {len(moving)} rigid parts)"
-        )
     c = int(moving[0])
-    if motions.orphan[c]:
+    t, w = motions.cluster_params[k, c, :3], motions.cluster_params[k, c, 3:]
+    x0 = motions.centres[c]
+    length = max(float(np.ptp(mesh.coords, axis=0).max()), 1e-300)
+    size = float(np.linalg.norm(t)) + length * float(np.linalg.norm(w))
+    for other in moving[1:]:
+        # the same rigid motion seen from x0? (t_o + w_o × (x0 − c_o), w_o)
+        t_o, w_o = motions.cluster_params[k, other, :3], motions.cluster_params[k, other, 3:]
+        t_at = t_o + np.cross(w_o, x0 - motions.centres[other])
+        if np.linalg.norm(t_at - t) + length * np.linalg.norm(w_o - w) > 1e-9 * size:
+            return (
+                f"{who} can move without deforming any element "
+                f"(a mechanism of {len(moving)} rigid parts)"
+            )
+    if motions.orphan[c] and len(moving) == 1:
         nid = ids[0]
         if not any(nid in (int(mesh.node_ids[a]), int(mesh.node_ids[b])) for a, b in mesh.conn):
             return f"node {nid} is connected to no element and not fully supported"
@@ -243,14 +251,11 @@ def _describe(mesh: Mesh, motions: FreeMotions, k: int) -> str:
             f"the rotation of node {nid} itself is free: every element end at node {nid} is "
             "released by a hinge; leave one element unreleased"
         )
-    length = max(float(np.ptp(mesh.coords, axis=0).max()), 1e-300)
-    t, w = motions.cluster_params[k, c, :3], motions.cluster_params[k, c, 3:]
     wn = float(np.linalg.norm(w))
     if wn * length < 1e-9 * float(np.linalg.norm(t)):
         return f"{who} can translate along {_fmt_vec(t / np.linalg.norm(t))} with no stiffness"
     axis = w / wn
     axis = axis * np.sign(axis[np.argmax(np.abs(axis))])
-    x0 = motions.centres[c]
     point = x0 + np.cross(w, t) / wn**2  # closest point of the screw axis to the centre
     dist = np.linalg.norm(np.cross(mesh.coords[nodes] - point, axis), axis=1)
     on_axis = [ids_ for ids_, d in zip(nodes, dist, strict=True) if d < 1e-9 * length]
