@@ -26,7 +26,7 @@ from modalink.assembly.constraints import (
 from modalink.assembly.mesh import Mesh, build_mesh
 from modalink.assembly.singular import check_stiffness
 from modalink.exceptions import InputError
-from modalink.scene.types import DOF_NAMES, Guide, Hinge, Scene, Support
+from modalink.scene.types import DOF_NAMES, Guide, Hinge, RigidLink, Scene, Support
 
 if TYPE_CHECKING:
     from modalink.kinematics import KinematicState
@@ -184,7 +184,7 @@ class Configuration:
 
 def _joint_constraints(
     scene: Scene, rotations: dict[str, NDArray[np.float64]]
-) -> tuple[list[Support], list[Guide], list[Hinge]]:
+) -> tuple[list[Support], list[Guide], list[Hinge], list[RigidLink]]:
     """Turn the mechanism's joints into elastic-model constraints (INTERFACE §1.1)."""
     mech = scene.mechanism
     assert mech is not None
@@ -192,10 +192,26 @@ def _joint_constraints(
     supports: list[Support] = []
     guides: list[Guide] = []
     hinges: list[Hinge] = []
+    links: list[RigidLink] = []
     eye = np.eye(3)
     for joint in mech.joints:
         first, second = joint.bodies
         frame = rotations.get(first, eye) if first != "ground" else eye
+        if joint.type == "revolute" and joint.node is None:
+            # two coincident nodes, one per body: the second follows the first, and the
+            # second body's elements there rotate freely about the axis
+            assert joint.axis is not None
+            a, b = joint.nodes
+            axis = frame @ np.asarray(joint.axis)
+            if joint.name == mech.drive.joint and mech.drive.locked:
+                supports += [Support(node=a, fixed=DOF_NAMES)]
+                links.append(RigidLink(master=a, slave=b))
+                continue
+            links.append(RigidLink(master=a, slave=b))
+            elems = tuple(e.id for e in scene.elements if b in e.nodes and e.id in by_body[second])
+            if elems:
+                hinges.append(Hinge(node=b, axis=tuple(axis), elements=elems))
+            continue
         if joint.type == "revolute":
             assert joint.node is not None
             assert joint.axis is not None
@@ -223,10 +239,12 @@ def _joint_constraints(
                     "moving bodies is not supported in the elastic model yet"
                 )
             guides += [Guide(node=n, direction=tuple(direction)) for n in joint.nodes]
-    return supports, guides, hinges
+    return supports, guides, hinges, links
 
 
-def configure(scene: Scene, theta: float | None) -> Configuration:
+def configure(
+    scene: Scene, theta: float | None, kinematic_state: KinematicState | None = None
+) -> Configuration:
     """Build the elastic model of ``scene`` at crank angle ``theta`` (see :meth:`Scene.at`)."""
     if scene.mechanism is None:
         if theta is not None:
@@ -254,18 +272,25 @@ def configure(scene: Scene, theta: float | None) -> Configuration:
     angle = scene.mechanism.drive.theta0 if theta is None else float(theta)
     if not math.isfinite(angle):
         raise InputError(f"{scene.file}: crank angle must be finite, got {theta!r}")
-    state = kinematics(scene, angle)
+    if kinematic_state is not None and abs(kinematic_state.theta - angle) > 1e-12 * (
+        1.0 + abs(angle)
+    ):
+        raise InputError(
+            f"the kinematic state is at {math.degrees(kinematic_state.theta):g} deg, "
+            f"not at the requested {math.degrees(angle):g} deg"
+        )
+    state = kinematic_state if kinematic_state is not None else kinematics(scene, angle)
     body_of = scene.mechanism.body_of_element()
     rotations = {name: np.asarray(state.body_rotation(name)) for name in state.body_names}
     coords = {nid: np.asarray(state.position(nid)) for nid in scene.nodes}
     element_rotations = {eid: rotations[body_of[eid]] for eid in body_of}
     mesh = build_mesh(scene, coords=coords, element_rotations=element_rotations)
-    supports, guides, hinges = _joint_constraints(scene, rotations)
+    supports, guides, hinges, links = _joint_constraints(scene, rotations)
     cons = ConstraintSet(
         supports=scene.supports + tuple(supports),
         guides=scene.guides + tuple(guides),
         hinges=scene.hinges + tuple(hinges),
-        rigid_links=scene.rigid_links,
+        rigid_links=scene.rigid_links + tuple(links),
     )
     return Configuration(
         scene=scene,

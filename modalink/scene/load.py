@@ -688,13 +688,41 @@ class _SceneBuilder:
             if pair[0] == pair[1]:
                 raise t.error("bodies", f"a joint needs two different bodies, got {pair}")
             if jtype == "revolute":
-                node = self._node_ref(t, "node", nodes)
-                for p in pair:
-                    if p != "ground" and node not in body_nodes[p]:
-                        raise t.error("node", f"node {node} is not touched by body {p!r}")
+                rev_nodes: tuple[int, ...] = ()
+                node: int | None
+                if t.has("nodes"):
+                    if t.has("node"):
+                        raise t.error(
+                            "nodes",
+                            "give node (shared by both bodies) or nodes = [a, b] (one per body), "
+                            "not both",
+                        )
+                    t.used.add("node")
+                    rev_nodes = t.int_list("nodes")
+                    if len(rev_nodes) != 2:
+                        raise t.error(
+                            "nodes",
+                            f"a revolute joint takes two coincident nodes [a, b] (a on "
+                            f"{pair[0]!r}, b on {pair[1]!r}), got {list(rev_nodes)}",
+                        )
+                    for n, p in zip(rev_nodes, pair, strict=True):
+                        self._node_ref(t, "nodes", nodes, n)
+                        if p != "ground" and n not in body_nodes[p]:
+                            raise t.error("nodes", f"node {n} is not touched by body {p!r}")
+                    node = None
+                else:
+                    node = self._node_ref(t, "node", nodes)
+                    for p in pair:
+                        if p != "ground" and node not in body_nodes[p]:
+                            raise t.error("node", f"node {node} is not touched by body {p!r}")
                 axis = _unit(t.vec3("axis", nonzero=True))
                 joint = Joint(
-                    name=jname, type="revolute", bodies=(pair[0], pair[1]), node=node, axis=axis
+                    name=jname,
+                    type="revolute",
+                    bodies=(pair[0], pair[1]),
+                    node=node,
+                    nodes=rev_nodes,
+                    axis=axis,
                 )
             else:
                 cnodes = t.int_list("nodes")

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from modalink.assembly.configuration import Configuration
+    from modalink.kinematics import KinematicState
 
 __all__ = [
     "DOF_NAMES",
@@ -240,8 +241,10 @@ class Body:
 class Joint:
     """A revolute or prismatic joint between two bodies (``"ground"`` is the fixed frame).
 
-    Revolute joints use ``node`` and ``axis``; prismatic joints use ``nodes`` (the contact
-    nodes of the second body on the guide) and ``direction``.
+    Revolute joints use ``axis`` and either ``node`` (one node touched by both bodies) or
+    ``nodes = (a, b)``: two coincident nodes, ``a`` on the first body and ``b`` on the second
+    (then the coordinates can violate the joint, which the loader reports). Prismatic joints
+    use ``nodes`` (the contact nodes of the second body on the guide) and ``direction``.
     """
 
     name: str
@@ -389,7 +392,9 @@ class Scene:
                 return e
         raise KeyError(element_id)
 
-    def at(self, theta: float | None = None) -> Configuration:
+    def at(
+        self, theta: float | None = None, *, kinematic_state: KinematicState | None = None
+    ) -> Configuration:
         """The elastic model at crank angle ``theta`` (rad; default θ0 or the fixed structure).
 
         Parameters
@@ -397,6 +402,10 @@ class Scene:
         theta
             Crank angle in radians. ``None`` means the scene's own coordinates (θ0). A scene
             without ``[mechanism]`` accepts only ``None``.
+        kinematic_state
+            The rigid-body kinematics at ``theta`` if already solved (e.g. by a
+            :class:`~modalink.kinematics.MechanismSolver` sweep, which keeps the assembly
+            branch by continuation); solved here otherwise.
 
         Returns
         -------
@@ -405,4 +414,4 @@ class Scene:
         """
         from modalink.assembly.configuration import configure
 
-        return configure(self, theta)
+        return configure(self, theta, kinematic_state)
