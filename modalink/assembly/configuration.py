@@ -170,6 +170,49 @@ class Configuration:
             C = None
         return SystemMatrices(K=K, M=M, C=C, T=T, dofmap=tr.dofmap, M_raw=M_raw)
 
+    def rigid_acceleration(self) -> NDArray[np.float64]:
+        """The rigid-body acceleration field over the raw DOFs (zeros for a fixed structure).
+
+        Translations: each node's acceleration in the rigid mechanism; rotations of every element
+        end (the node's own, or a hinged end's): the angular acceleration of the element's body.
+        """
+        tr = self.transformation
+        a = np.zeros(tr.dofmap.n_raw)
+        state = self.kinematic_state
+        mech = self.scene.mechanism
+        if state is None or mech is None:
+            return a
+        scene_ids = self.mesh.node_ids[: self.mesh.n_scene_nodes]
+        acc = np.array([state.acceleration(int(n)) for n in scene_ids])
+        n_nodes = self.mesh.n_nodes
+        a[: 6 * n_nodes].reshape(n_nodes, 6)[:, :3] = self.mesh.interpolate(acc)
+        body_of = mech.body_of_element()
+        alpha = {name: np.asarray(state.angular_acceleration(name)) for name in state.body_names}
+        per_element = np.array([alpha[body_of[int(p)]] for p in self.mesh.parent])  # (E, 3)
+        rot = tr.element_dofs[:, [3, 4, 5, 9, 10, 11]].reshape(-1, 2, 3)
+        a[rot] = per_element[:, None, :]
+        return a
+
+    def load_vector(self, matrices: SystemMatrices, t: float = 0.0) -> NDArray[np.float64]:
+        """The load over the free DOFs: ``Tᵀ [M_raw (g − a_rigid) + R_nodal(t)]``.
+
+        For a mechanism this is the KED load of INTERFACE §1.1 (gravity plus the rigid-body
+        inertia forces at this configuration) plus the scene's nodal loads; for a fixed
+        structure, gravity plus the nodal loads.
+
+        Parameters
+        ----------
+        matrices
+            This configuration's matrices (for ``M_raw`` and ``T``).
+        t
+            Time for the nodal loads' time functions.
+        """
+        n_nodes = self.mesh.n_nodes
+        field = -self.rigid_acceleration()
+        field[: 6 * n_nodes].reshape(n_nodes, 6)[:, :3] += np.asarray(self.scene.model.gravity)
+        raw = matrices.M_raw @ field + self.nodal_load(t)
+        return np.asarray(matrices.T.T @ raw)
+
     def nodal_load(self, t: float) -> NDArray[np.float64]:
         """The scene's ``[[loads]]`` at time ``t`` over the raw DOFs (global axes)."""
         n_raw = self.transformation.dofmap.n_raw

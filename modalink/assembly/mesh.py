@@ -69,6 +69,11 @@ class Mesh:
         Per-element arrays ``E, G, rho, A, Iy, Iz, J, Ip, Asy, Asz``, each ``(E,)``.
     pieces
         Scene element id -> indices of its mesh elements, from its first node to its second.
+    interior_ends
+        ``(G, 2)`` for each generated node (rows ``n_scene_nodes`` on), the rows of the end
+        nodes of the scene element it lies on.
+    interior_fraction
+        ``(G,)`` its position along that element, in (0, 1).
     """
 
     node_ids: NDArray[np.int64]
@@ -79,6 +84,8 @@ class Mesh:
     vecxz: NDArray[np.float64]
     props: Mapping[str, NDArray[np.float64]]
     pieces: Mapping[int, tuple[int, ...]]
+    interior_ends: NDArray[np.int64]
+    interior_fraction: NDArray[np.float64]
 
     @property
     def n_nodes(self) -> int:
@@ -105,6 +112,16 @@ class Mesh:
                 if self.conn[e, end] == idx:
                     return e, end
         raise KeyError((element_id, node_id))
+
+    def interpolate(self, scene_values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Extend per-scene-node values ``(n_scene_nodes, k)`` linearly to every mesh node.
+
+        Exact for any field that is affine along each element, such as a rigid body's
+        position, velocity or acceleration field.
+        """
+        ends, f = self.interior_ends, self.interior_fraction[:, None]
+        inner = scene_values[ends[:, 0]] * (1.0 - f) + scene_values[ends[:, 1]] * f
+        return np.vstack([scene_values, inner])
 
     def lengths(self) -> NDArray[np.float64]:
         """Element lengths."""
@@ -144,6 +161,8 @@ def build_mesh(
     next_id = scene_ids[-1] + 1
     extra_pos: list[NDArray[np.float64]] = []
     extra_ids: list[int] = []
+    extra_ends: list[tuple[int, int]] = []
+    extra_frac: list[float] = []
     parent: list[int] = []
     conn: list[tuple[int, int]] = []
     vecxz: list[NDArray[np.float64]] = []
@@ -164,6 +183,8 @@ def build_mesh(
         for k in range(1, n):
             extra_pos.append(moved[i] + (moved[j] - moved[i]) * (k / n))
             extra_ids.append(next_id)
+            extra_ends.append((i, j))
+            extra_frac.append(k / n)
             chain.append(len(scene_ids) + len(extra_ids) - 1)
             next_id += 1
         chain.append(j)
@@ -192,4 +213,6 @@ def build_mesh(
         vecxz=_readonly(np.array(vecxz, dtype=float).reshape(-1, 3)),
         props={k: _readonly(table[:, c]) for c, k in enumerate(names)},
         pieces=pieces,
+        interior_ends=_readonly(np.array(extra_ends, dtype=np.int64).reshape(-1, 2)),
+        interior_fraction=_readonly(np.array(extra_frac, dtype=float)),
     )
