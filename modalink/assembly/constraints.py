@@ -151,35 +151,34 @@ def build_transformation(mesh: Mesh, constraints: ConstraintSet, file: str) -> T
     )
 
     # Rigid links: slave rows expressed in the master's DOFs.
-    slave_of: dict[int, int] = {}
-    rows, cols, vals = [], [], []
-    for link in constraints.rigid_links:
-        slave_of[mesh.index(link.slave)] = mesh.index(link.master)
-    for n in range(n_a):
-        node = n // 6 if n < n_node_dofs else -1
-        if node in slave_of:
-            continue
-        rows.append(np.array([n]))
-        cols.append(np.array([n]))
-        vals.append(np.array([1.0]))
-    for slave, master in slave_of.items():
-        d = mesh.coords[slave] - mesh.coords[master]
-        # u_s = u_m - S(d) θ_m with S(d) θ = d × θ;  θ_s = θ_m
-        skew = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
-        block = np.zeros((6, 6))
-        block[:3, :3] = np.eye(3)
-        block[:3, 3:] = -skew
-        block[3:, 3:] = np.eye(3)
-        r, c = np.nonzero(block)
-        rows.append(6 * slave + r)
-        cols.append(6 * master + c)
-        vals.append(block[r, c])
-    t_r = sp.csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_a, n_a)
-    )
+    slave_of: dict[int, int] = {
+        mesh.index(r.slave): mesh.index(r.master) for r in constraints.rigid_links
+    }
+    t_r: sp.csr_matrix | None = None
+    if slave_of:
+        keep = np.ones(n_a, dtype=bool)
+        for slave in slave_of:
+            keep[6 * slave : 6 * slave + 6] = False
+        diag = np.flatnonzero(keep)
+        rows, cols, vals = [diag], [diag], [np.ones(len(diag))]
+        for slave, master in slave_of.items():
+            d = mesh.coords[slave] - mesh.coords[master]
+            # u_s = u_m - S(d) θ_m with S(d) θ = d × θ;  θ_s = θ_m
+            skew = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+            block = np.zeros((6, 6))
+            block[:3, :3] = np.eye(3)
+            block[:3, 3:] = -skew
+            block[3:, 3:] = np.eye(3)
+            r, c = np.nonzero(block)
+            rows.append(6 * slave + r)
+            cols.append(6 * master + c)
+            vals.append(block[r, c])
+        t_r = sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_a, n_a)
+        )
 
     # Supports and guides: per-node bases of the allowed motion.
-    fixed: dict[int, set[int]] = {}
+    free = np.ones((n_nodes, 6), dtype=bool)
     for k, s in enumerate(constraints.supports):
         idx = mesh.index(s.node)
         if idx in slave_of:
@@ -188,7 +187,7 @@ def build_transformation(mesh: Mesh, constraints: ConstraintSet, file: str) -> T
                 f"supports[{k}].node",
                 f"node {s.node} is a rigid-link slave; support its master",
             )
-        fixed.setdefault(idx, set()).update(DOF_NAMES.index(d) for d in s.fixed)
+        free[idx, [DOF_NAMES.index(d) for d in s.fixed]] = False
     guides: dict[int, list[NDArray[np.float64]]] = {}
     for k, g in enumerate(constraints.guides):
         idx = mesh.index(g.node)
@@ -197,48 +196,55 @@ def build_transformation(mesh: Mesh, constraints: ConstraintSet, file: str) -> T
                 file, f"guides[{k}].node", f"node {g.node} is a rigid-link slave; guide its master"
             )
         guides.setdefault(idx, []).append(np.asarray(g.direction, dtype=float))
-    rows, cols, vals = [], [], []
-    labels: list[tuple[int, str]] = []
-    col = 0
-    for node in range(n_nodes):
-        if node in slave_of:
-            continue
-        nid = int(mesh.node_ids[node])
-        fx = fixed.get(node, set())
-        if node in guides:
-            cons = [np.eye(3)[i] for i in sorted(fx) if i < 3]
-            for d in guides[node]:
-                cons += list(scipy.linalg.null_space(d[None, :]).T)
-            basis = scipy.linalg.null_space(np.array(cons))
-            for b in basis.T:
-                b = b * np.sign(b[np.argmax(np.abs(b))])
-                nz = np.flatnonzero(np.abs(b) > 1e-15)
-                rows.append(6 * node + nz)
-                cols.append(np.full(len(nz), col))
-                vals.append(b[nz])
-                labels.append((nid, "guide"))
-                col += 1
-            free_dofs = [i for i in range(3, 6) if i not in fx]
-        else:
-            free_dofs = [i for i in range(6) if i not in fx]
-        for i in free_dofs:
-            rows.append(np.array([6 * node + i]))
-            cols.append(np.array([col]))
-            vals.append(np.array([1.0]))
-            labels.append((nid, DOF_NAMES[i]))
-            col += 1
-    for k in range(n_hinge):
-        rows.append(np.array([n_node_dofs + k]))
-        cols.append(np.array([col]))
-        vals.append(np.array([1.0]))
-        labels.append(hinge_labels[k])
-        col += 1
+    for slave in slave_of:
+        free[slave] = False
+    # guided nodes: a translation basis from the null space of their constraint rows
+    guide_basis: dict[int, NDArray[np.float64]] = {}
+    for node, dirs in guides.items():
+        cons = [np.eye(3)[i] for i in range(3) if not free[node, i]]
+        for d in dirs:
+            cons += list(scipy.linalg.null_space(d[None, :]).T)
+        basis = scipy.linalg.null_space(np.array(cons))
+        guide_basis[node] = basis * np.sign(
+            basis[np.argmax(np.abs(basis), axis=0), range(basis.shape[1])]
+        )
+        free[node, :3] = False
+    per_node = free.sum(axis=1) + np.array(
+        [guide_basis[n].shape[1] if n in guide_basis else 0 for n in range(n_nodes)]
+    )
+    col_start = np.concatenate([[0], np.cumsum(per_node)])
+    n_node_cols = int(col_start[-1])
+    # plain free DOFs: the guide columns of a node come first, then its free DOFs in order
+    offset = np.array([guide_basis[n].shape[1] if n in guide_basis else 0 for n in range(n_nodes)])
+    node_idx, dof_idx = np.nonzero(free)
+    rank = (np.cumsum(free, axis=1) - 1)[node_idx, dof_idx]
+    plain_cols = col_start[node_idx] + offset[node_idx] + rank
+    rows = [6 * node_idx + dof_idx]
+    cols = [plain_cols]
+    vals = [np.ones(len(node_idx))]
+    labels: list[tuple[int, str]] = [("", "")] * n_node_cols  # type: ignore[list-item]
+    ids = mesh.node_ids
+    for nd, dof, c in zip(node_idx.tolist(), dof_idx.tolist(), plain_cols.tolist(), strict=True):
+        labels[c] = (int(ids[nd]), DOF_NAMES[dof])
+    for node, basis in guide_basis.items():
+        for j, b in enumerate(basis.T):
+            nz = np.flatnonzero(np.abs(b) > 1e-15)
+            rows.append(6 * node + nz)
+            cols.append(np.full(len(nz), col_start[node] + j))
+            vals.append(b[nz])
+            labels[int(col_start[node]) + j] = (int(ids[node]), "guide")
+    hinge_cols = n_node_cols + np.arange(n_hinge)
+    rows.append(n_node_dofs + np.arange(n_hinge))
+    cols.append(hinge_cols)
+    vals.append(np.ones(n_hinge))
+    labels += hinge_labels
+    col = n_node_cols + n_hinge
     if col == 0:
         raise SceneError(file, "supports", "every DOF is fixed: nothing is left to move")
     t_s = sp.csr_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_a, col)
     )
-    T = (t_h @ t_r @ t_s).tocsr()
+    T = (t_h @ (t_s if t_r is None else t_r @ t_s)).tocsr()
     T.eliminate_zeros()
     return Transformation(
         T=T,

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from modalink.exceptions import InputError, ModalinkError, NumericalError
+from modalink.reports.files import json_default
 
 __all__ = ["main"]
 
@@ -30,16 +31,6 @@ class Outcome:
 
     document: dict[str, Any]
     text: str
-
-
-def _json_default(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot serialise {type(obj).__name__}")
 
 
 def _finite_float(text: str) -> float:
@@ -86,6 +77,119 @@ def _cmd_modes(args: argparse.Namespace) -> Outcome:
     return Outcome(result.to_json(include_shapes=args.shapes), result.to_text())
 
 
+def _progress(label: str) -> Callable[[int, int], None] | None:
+    """A one-line progress bar on stderr when it is a terminal, else ``None``."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        width = 30
+        filled = int(width * done / max(total, 1))
+        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def _cmd_kinematics(args: argparse.Namespace) -> Outcome:
+    from modalink.kinematics import kinematics
+    from modalink.scene import load_scene
+
+    scene = load_scene(args.scene)
+    if scene.mechanism is None:
+        raise InputError(f"{args.scene}: kinematics needs a [mechanism]")
+    theta = scene.mechanism.drive.theta0 if args.angle_deg is None else math.radians(args.angle_deg)
+    state = kinematics(scene, theta)
+    doc = state.to_json()
+    lines = [
+        f"rigid-body kinematics at crank angle {math.degrees(theta):g} deg "
+        f"(omega {state.omega:g} rad/s, epsilon {state.epsilon:g} rad/s^2; "
+        f"Jacobian condition {state.condition:.3g})",
+        f"  {'node':>4}  {'position (m)':>36}  {'|v| (m/s)':>10}  {'|a| (m/s^2)':>12}",
+    ]
+    for k, nid in enumerate(state.node_ids):
+        x = state.positions[k]
+        lines.append(
+            f"  {nid:>4}  [{x[0]:>10.6f} {x[1]:>10.6f} {x[2]:>10.6f}]  "
+            f"{float((state.velocities[k] ** 2).sum() ** 0.5):>10.5g}  "
+            f"{float((state.accelerations[k] ** 2).sum() ** 0.5):>12.5g}"
+        )
+    return Outcome(doc, "\n".join(lines))
+
+
+def _cmd_simulate(args: argparse.Namespace) -> Outcome:
+    from modalink.analyses.transient import simulate
+    from modalink.reports.transient import write_simulation
+    from modalink.scene import load_scene
+
+    scene = load_scene(args.scene)
+    result = simulate(scene, path=args.path, initial=args.initial)
+    text = result.to_text()
+    if args.output is not None:
+        omega = scene.mechanism.drive.omega if scene.mechanism is not None else None
+        files = write_simulation(result, args.output, title=scene.title, omega=omega)
+        text += "\n  wrote " + ", ".join(str(p) for p in files.values())
+    return Outcome(result.to_json(), text)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> Outcome:
+    from modalink.analyses.sweep import sweep
+    from modalink.reports.sweep import write_sweep
+    from modalink.scene import load_scene
+
+    scene = load_scene(args.scene)
+    result = sweep(
+        scene,
+        start_deg=args.start_deg,
+        stop_deg=args.stop_deg,
+        step_deg=args.step_deg,
+        count=args.count,
+        solver=args.solver,
+        warm_start=not args.cold,
+        seed=args.seed,
+        progress=_progress("sweep"),
+    )
+    text = result.to_text()
+    if args.output is not None:
+        files = write_sweep(result, args.output, title=scene.title)
+        text += "\n  wrote " + ", ".join(str(p) for p in files.values())
+    return Outcome(result.to_json(), text)
+
+
+def _mode_count(text: str) -> int | str:
+    if text == "all":
+        return "all"
+    return _positive_int(text)
+
+
+def _cmd_compare(args: argparse.Namespace) -> Outcome:
+    import dataclasses
+
+    from modalink.reports.compare import write_compare
+    from modalink.scene import load_scene
+    from modalink.validation.compare import CompareGrid, compare
+
+    scene = load_scene(args.scene)
+    changes: dict[str, Any] = {}
+    if args.duration is not None:
+        changes["duration"] = args.duration
+    if args.revolutions is not None:
+        changes["revolutions"] = args.revolutions
+    if args.modes is not None:
+        changes["modal_counts"] = tuple(args.modes)
+    if args.dt_factors is not None:
+        changes["dt_factors"] = tuple(args.dt_factors)
+    grid = dataclasses.replace(CompareGrid(), **changes)
+    result = compare(scene, grid, progress=_progress("compare"))
+    text = result.to_text()
+    if args.output is not None:
+        files = write_compare(result, args.output, title=scene.title)
+        text += "\n  wrote " + ", ".join(str(p) for p in files.values())
+    return Outcome(result.to_json(), text)
+
+
 def _parser() -> argparse.ArgumentParser:
     from modalink import __version__
 
@@ -116,6 +220,45 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random start vectors")
     p.add_argument("--shapes", action="store_true", help="include mode shapes in the JSON")
+
+    p = command("kinematics", "rigid-body positions, velocities, accelerations", _cmd_kinematics)
+    p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
+
+    p = command("simulate", "transient response by the direct or modal path", _cmd_simulate)
+    p.add_argument("--path", choices=("direct", "modal"), default=None, help="solution path")
+    p.add_argument(
+        "--initial", choices=("rest", "static"), default=None,
+        help="initial state (default: rest for a structure, static for a mechanism)",
+    )  # fmt: skip
+    p.add_argument("-o", "--output", default=None, help="folder for CSV, NPZ, JSON, PNG")
+
+    p = command("sweep", "natural frequencies per crank position (tracked by MAC)", _cmd_sweep)
+    p.add_argument("--start-deg", type=_finite_float, default=None, help="first crank angle")
+    p.add_argument("--stop-deg", type=_finite_float, default=None, help="last crank angle")
+    p.add_argument("--step-deg", type=_finite_float, default=None, help="angle step")
+    p.add_argument("--count", type=_positive_int, default=None, help="number of tracked modes")
+    p.add_argument("--solver", choices=("subspace", "arpack", "slepc", "dense"), default="subspace")
+    p.add_argument("--cold", action="store_true", help="no warm start from the previous angle")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random start vectors")
+    p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
+    p = command("compare", "modal vs direct path: error norms against run time", _cmd_compare)
+    p.add_argument(
+        "--duration", type=_finite_float, default=None,
+        help="time span compared in s (default: the scene's; a mechanism: --revolutions)",
+    )  # fmt: skip
+    p.add_argument(
+        "--revolutions", type=_finite_float, default=None,
+        help="crank revolutions compared on a mechanism (default 0.25)",
+    )  # fmt: skip
+    p.add_argument(
+        "--modes", type=_mode_count, nargs="+", default=None, metavar="K",
+        help="mode counts of the modal runs, e.g. 5 10 20 all (default)",
+    )  # fmt: skip
+    p.add_argument(
+        "--dt-factors", type=_finite_float, nargs="+", default=None, metavar="F",
+        help="direct time steps as fractions of the scene's dt (default 1 0.5 2)",
+    )  # fmt: skip
+    p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
     return parser
 
 
@@ -150,7 +293,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 1
     if args.json:
-        sys.stdout.write(json.dumps(outcome.document, default=_json_default) + "\n")
+        sys.stdout.write(json.dumps(outcome.document, default=json_default) + "\n")
     else:
         sys.stdout.write(outcome.text + "\n")
     return 0

@@ -1,0 +1,113 @@
+"""``[analysis.modes]`` and ``modalink modes``: the eigen-solution of a scene at one angle."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modalink.scene.types import DOF_NAMES, Scene
+from modalink.solvers.eigen import Modes, solve_modes
+
+__all__ = ["ModalAnalysis", "modal_analysis"]
+
+
+@dataclass(frozen=True)
+class ModalAnalysis:
+    """Modes of a scene's elastic model at one configuration, with their certificate.
+
+    Attributes
+    ----------
+    modes
+        The certified eigen-solution over the free DOFs.
+    node_ids
+        Node ids of :attr:`node_shapes`.
+    node_shapes
+        ``(count, N, 6)`` mode shapes at the nodes' global DOFs (``u = T φ``).
+    theta
+        Crank angle (rad) or ``None`` for a fixed structure.
+    assumptions
+        The modelling assumptions in words.
+    """
+
+    modes: Modes
+    node_ids: NDArray[np.int64]
+    node_shapes: NDArray[np.float64]
+    theta: float | None
+    assumptions: str
+
+    def to_json(self, include_shapes: bool = False) -> dict[str, Any]:
+        """The ``modalink modes --json`` document (INTERFACE §2.1)."""
+        doc = self.modes.to_json(include_shapes=False)
+        doc["angle_deg"] = None if self.theta is None else math.degrees(self.theta)
+        doc["assumptions"] = self.assumptions
+        if include_shapes:
+            doc["shapes"] = {
+                str(int(nid)): {
+                    dof: self.node_shapes[:, k, j].tolist() for j, dof in enumerate(DOF_NAMES)
+                }
+                for k, nid in enumerate(self.node_ids)
+            }
+        return doc
+
+    def to_text(self) -> str:
+        """A short human summary: the frequency table and the certificate."""
+        m = self.modes
+        c = m.certificate
+        where = "" if self.theta is None else f" at crank angle {math.degrees(self.theta):g} deg"
+        lines = [
+            f"{len(m.eigenvalues)} modes{where} ({m.solver}; {self.assumptions})",
+            f"  {'mode':>4}  {'frequency (Hz)':>16}  {'rel. residual':>13}",
+        ]
+        for k, (f, r) in enumerate(zip(m.frequencies_hz, c.relative_residuals, strict=True)):
+            lines.append(f"  {k + 1:>4}  {f:>16.6f}  {r:>13.2e}")
+        lines.append(
+            f"  certificate: max residual {c.max_relative_residual:.2e}, "
+            f"M-orthogonality {c.max_orthogonality_error:.2e}, Sturm count {c.sturm_count} "
+            f"({'ok' if c.sturm_ok else 'MISMATCH'}), {c.iterations} iterations, "
+            f"{c.seconds:.3f} s"
+        )
+        lines.append(f"  DOFs {m.dofs}, massless {m.massless_dofs}")
+        return "\n".join(lines)
+
+
+def modal_analysis(
+    scene: Scene,
+    count: int | None = None,
+    solver: str | None = None,
+    angle: float | None = None,
+    tolerance: float | None = None,
+    seed: int = 0,
+) -> ModalAnalysis:
+    """Solve the eigenproblem of a scene at θ0 (or crank angle ``angle``, rad).
+
+    Defaults come from the scene's ``[analysis.modes]``, else 10 modes by subspace iteration.
+    """
+    req = scene.analysis.modes
+    count = count if count is not None else (req.count if req else 10)
+    solver = solver if solver is not None else (req.solver if req else "subspace")
+    tolerance = tolerance if tolerance is not None else (req.tolerance if req else 1e-10)
+    config = scene.at(angle)
+    mats = config.matrices(check=True)
+    modes = solve_modes(
+        mats.K,
+        mats.M,
+        count,
+        solver=solver,  # type: ignore[arg-type]
+        tolerance=tolerance,
+        rng=np.random.default_rng(seed),
+    )
+    n_nodes = config.mesh.n_nodes
+    u = np.asarray(mats.T @ modes.shapes)[: 6 * n_nodes]  # (6N, count)
+    node_shapes = u.T.reshape(len(modes.eigenvalues), n_nodes, 6)
+    node_shapes.setflags(write=False)
+    return ModalAnalysis(
+        modes=modes,
+        node_ids=config.mesh.node_ids,
+        node_shapes=node_shapes,
+        theta=config.theta,
+        assumptions=scene.model.describe(),
+    )

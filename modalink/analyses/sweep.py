@@ -1,0 +1,349 @@
+"""``[analysis.sweep]``: natural frequencies per crank position, each curve one physical mode.
+
+At every crank angle the kinematics is solved, the elastic model rebuilt at that configuration
+and its lowest modes computed (subspace iteration warm-started from the previous position's
+modes by default). Curves are *tracked*: the modes of neighbouring positions are matched by the
+mass-weighted MAC (an optimal assignment), so a curve follows one mode shape through crossings.
+
+Events between tracked curves ``a`` and ``b``:
+
+* **crossing** — their frequencies change order from one position to the next while both keep
+  their shapes (assigned MAC ≥ ``CROSSING_MAC``);
+* **veering** — their relative frequency gap has a local minimum below ``VEERING_GAP`` while the
+  shapes of the curves rotate into each other across it (the MAC of a curve's own shape across
+  the minimum falls below ``VEERING_MAC``): the curves approach and turn away without crossing.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.optimize
+from numpy.typing import NDArray
+
+from modalink.exceptions import InputError
+from modalink.scene.types import Scene
+from modalink.solvers.eigen import mac, solve_modes
+
+__all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
+
+CROSSING_MAC = 0.9
+VEERING_GAP = 0.05
+VEERING_MAC = 0.9
+TRACK_WARNING_MAC = 0.5
+
+Progress = Callable[[int, int], None]
+
+
+def _readonly(a: Any, dtype: Any = float) -> NDArray[Any]:
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class SweepEvent:
+    """A crossing or veering of two tracked curves (mode numbers from 1)."""
+
+    kind: Literal["crossing", "veering"]
+    modes: tuple[int, int]
+    angle_deg: float
+    frequency_hz: float
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {
+            "kind": self.kind,
+            "modes": list(self.modes),
+            "angle_deg": self.angle_deg,
+            "frequency_hz": self.frequency_hz,
+        }
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Frequencies per crank position.
+
+    Attributes
+    ----------
+    angles_deg
+        ``(n,)`` crank angles.
+    frequencies_hz
+        ``(n, count)`` tracked curves: column ``j`` follows the mode that was ``j + 1``-th
+        lowest at the first angle.
+    sorted_frequencies_hz
+        ``(n, count)`` the lowest ``count`` frequencies at each angle, ascending.
+    track_order
+        ``(n, count)`` the position (0 = lowest) of each tracked curve among the frequencies
+        computed at each angle.
+    track_mac
+        ``(n,)`` the smallest assigned MAC of a tracked curve from the previous angle (1 at
+        the first).
+    events
+        Crossings and veerings.
+    iterations
+        ``(n,)`` eigen-solver iterations per angle.
+    eigen_seconds
+        ``(n,)`` seconds of the eigen-solve per angle (backend and certificate).
+    max_residual
+        ``(n,)`` the largest relative residual per angle.
+    sturm_ok
+        ``(n,)`` the Sturm check per angle.
+    seconds
+        Wall time of the whole sweep.
+    solver, warm_start, assumptions, damping
+        How it was computed and what the model assumes.
+    """
+
+    angles_deg: NDArray[np.float64]
+    frequencies_hz: NDArray[np.float64]
+    sorted_frequencies_hz: NDArray[np.float64]
+    track_order: NDArray[np.int64]
+    track_mac: NDArray[np.float64]
+    events: tuple[SweepEvent, ...]
+    iterations: NDArray[np.int64]
+    eigen_seconds: NDArray[np.float64]
+    max_residual: NDArray[np.float64]
+    sturm_ok: NDArray[np.bool_]
+    seconds: float
+    solver: str
+    warm_start: bool
+    assumptions: str
+
+    @property
+    def count(self) -> int:
+        """Number of tracked curves."""
+        return int(self.frequencies_hz.shape[1])
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``modalink sweep --json`` document (INTERFACE §2.3) with the tracking data."""
+        return {
+            "angles_deg": self.angles_deg.tolist(),
+            "frequencies_hz": self.frequencies_hz.tolist(),
+            "tracked": True,
+            "seconds": self.seconds,
+            "sorted_frequencies_hz": self.sorted_frequencies_hz.tolist(),
+            "track_order": self.track_order.tolist(),
+            "track_mac": self.track_mac.tolist(),
+            "events": [e.to_json() for e in self.events],
+            "iterations": self.iterations.tolist(),
+            "total_iterations": int(self.iterations.sum()),
+            "eigen_seconds": self.eigen_seconds.tolist(),
+            "max_relative_residual": float(self.max_residual.max()),
+            "sturm_ok": bool(self.sturm_ok.all()),
+            "solver": self.solver,
+            "warm_start": self.warm_start,
+            "assumptions": self.assumptions,
+        }
+
+    def extremes(self) -> list[dict[str, float]]:
+        """Per tracked curve: its minimum and maximum and the angles where they occur."""
+        out = []
+        for j in range(self.count):
+            f = self.frequencies_hz[:, j]
+            lo, hi = int(np.nanargmin(f)), int(np.nanargmax(f))
+            out.append(
+                {
+                    "mode": j + 1,
+                    "min_hz": float(f[lo]),
+                    "min_angle_deg": float(self.angles_deg[lo]),
+                    "max_hz": float(f[hi]),
+                    "max_angle_deg": float(self.angles_deg[hi]),
+                }
+            )
+        return out
+
+    def to_text(self) -> str:
+        """A short human summary."""
+        lines = [
+            f"{len(self.angles_deg)} crank positions "
+            f"{self.angles_deg[0]:g}..{self.angles_deg[-1]:g} deg, {self.count} tracked modes "
+            f"({self.solver}{', warm start' if self.warm_start else ''}; {self.assumptions})",
+            f"  {'mode':>4}  {'min (Hz)':>12} {'at deg':>7}  {'max (Hz)':>12} {'at deg':>7}",
+        ]
+        for e in self.extremes():
+            lines.append(
+                f"  {e['mode']:>4}  {e['min_hz']:>12.4f} {e['min_angle_deg']:>7g}  "
+                f"{e['max_hz']:>12.4f} {e['max_angle_deg']:>7g}"
+            )
+        for ev in self.events:
+            lines.append(
+                f"  {ev.kind} of modes {ev.modes[0]} and {ev.modes[1]} near {ev.angle_deg:g} deg "
+                f"({ev.frequency_hz:.4g} Hz)"
+            )
+        lines.append(
+            f"  certificates: max residual {self.max_residual.max():.2e}, Sturm checks "
+            f"{'all ok' if self.sturm_ok.all() else 'FAILED at some angles'}; "
+            f"{int(self.iterations.sum())} iterations in total, {self.seconds:.2f} s"
+        )
+        return "\n".join(lines)
+
+
+def sweep_angles(start_deg: float, stop_deg: float, step_deg: float) -> NDArray[np.float64]:
+    """The grid ``start, start + step, …``, including ``stop`` when it falls on the grid."""
+    if not (math.isfinite(start_deg) and math.isfinite(stop_deg) and math.isfinite(step_deg)):
+        raise InputError(f"sweep angles must be finite, got {start_deg}, {stop_deg}, {step_deg}")
+    if step_deg <= 0.0:
+        raise InputError(f"step_deg must be > 0, got {step_deg!r}")
+    if stop_deg < start_deg:
+        raise InputError(f"stop_deg {stop_deg!r} is below start_deg {start_deg!r}")
+    n = int(math.floor((stop_deg - start_deg) / step_deg + 1e-9)) + 1
+    return np.asarray(start_deg + step_deg * np.arange(n), dtype=np.float64)
+
+
+def sweep(
+    scene: Scene,
+    start_deg: float | None = None,
+    stop_deg: float | None = None,
+    step_deg: float | None = None,
+    count: int | None = None,
+    solver: Literal["subspace", "arpack", "slepc", "dense"] = "subspace",
+    warm_start: bool = True,
+    tolerance: float = 1e-10,
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> SweepResult:
+    """Natural frequencies of a mechanism per crank position, tracked by MAC.
+
+    Parameters
+    ----------
+    scene
+        A scene with a ``[mechanism]``. Defaults of the angles and ``count`` come from its
+        ``[analysis.sweep]`` (else 0..357 step 3, 10 modes).
+    start_deg, stop_deg, step_deg
+        Crank angles (degrees), ``stop`` included when on the grid.
+    count
+        Number of tracked curves.
+    solver
+        Eigen-solver backend.
+    warm_start
+        Start each position's subspace iteration from the previous position's modes.
+    tolerance
+        Relative eigenvalue tolerance.
+    seed
+        Seed of the random start vectors.
+    progress
+        Called as ``progress(done, total)`` after each position.
+
+    Returns
+    -------
+    SweepResult
+    """
+    if scene.mechanism is None:
+        raise InputError(f"{scene.file}: a sweep needs a [mechanism] (crank positions)")
+    req = scene.analysis.sweep
+    start_deg = start_deg if start_deg is not None else (req.start_deg if req else 0.0)
+    stop_deg = stop_deg if stop_deg is not None else (req.stop_deg if req else 357.0)
+    step_deg = step_deg if step_deg is not None else (req.step_deg if req else 3.0)
+    count = count if count is not None else (req.count if req else 10)
+    if count < 1:
+        raise InputError(f"count must be >= 1, got {count!r}")
+    angles = sweep_angles(start_deg, stop_deg, step_deg)
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+
+    n_ang = len(angles)
+    guard = min(4, count)
+    tracked = np.full((n_ang, count), np.nan)
+    sorted_f = np.full((n_ang, count), np.nan)
+    track_mac = np.ones(n_ang)
+    order = np.zeros((n_ang, count), dtype=np.int64)
+    iterations = np.zeros(n_ang, dtype=np.int64)
+    eigen_seconds = np.zeros(n_ang)
+    max_res = np.zeros(n_ang)
+    sturm = np.zeros(n_ang, dtype=bool)
+    track_index = np.arange(count)  # current sorted index of each tracked curve
+    from modalink.kinematics import MechanismSolver
+
+    states = MechanismSolver(scene).sweep(np.radians(angles))
+    prev_shapes: NDArray[np.float64] | None = None
+    history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
+    for k, (angle, state) in enumerate(zip(angles, states, strict=False)):
+        config = scene.at(math.radians(float(angle)), kinematic_state=state)
+        mats = config.matrices(check=(k == 0))
+        finite = mats.n - mats.massless_dofs
+        p = min(count + guard, finite)
+        if p < count:
+            raise InputError(
+                f"{scene.file}: count {count} exceeds the {finite} finite modes of the model"
+            )
+        start = prev_shapes if (warm_start and prev_shapes is not None) else None
+        modes = solve_modes(
+            mats.K,
+            mats.M,
+            p,
+            solver=solver,
+            tolerance=tolerance,
+            start=start,
+            rng=rng,
+        )
+        shapes = np.asarray(modes.shapes)
+        if prev_shapes is not None:
+            m = mac(history[-1], shapes, mats.M)  # (count, p)
+            rows, cols = scipy.optimize.linear_sum_assignment(-m)
+            track_index = cols[np.argsort(rows)]
+            track_mac[k] = float(m[np.arange(count), track_index].min())
+        freqs = np.asarray(modes.frequencies_hz)
+        order[k] = track_index
+        tracked[k] = freqs[track_index]
+        sorted_f[k] = freqs[:count]
+        history.append(shapes[:, track_index])
+        prev_shapes = shapes
+        cert = modes.certificate
+        iterations[k] = cert.iterations
+        eigen_seconds[k] = cert.seconds + cert.certify_seconds
+        max_res[k] = cert.max_relative_residual
+        sturm[k] = cert.sturm_ok
+        if progress is not None:
+            progress(k + 1, n_ang)
+
+    events = _events(angles, tracked, history)
+    return SweepResult(
+        angles_deg=_readonly(angles),
+        frequencies_hz=_readonly(tracked),
+        sorted_frequencies_hz=_readonly(sorted_f),
+        track_order=_readonly(order, dtype=np.int64),
+        track_mac=_readonly(track_mac),
+        events=events,
+        iterations=_readonly(iterations, dtype=np.int64),
+        eigen_seconds=_readonly(eigen_seconds),
+        max_residual=_readonly(max_res),
+        sturm_ok=_readonly(sturm, dtype=bool),
+        seconds=time.perf_counter() - t0,
+        solver=solver,
+        warm_start=warm_start,
+        assumptions=f"{scene.model.describe()}; {scene.damping.describe()}",
+    )
+
+
+def _events(
+    angles: NDArray[np.float64], f: NDArray[np.float64], shapes: list[NDArray[np.float64]]
+) -> tuple[SweepEvent, ...]:
+    """Crossings (order swaps of tracked curves) and veerings (near-misses with shape exchange)."""
+    events: list[SweepEvent] = []
+    n_ang, count = f.shape
+    for a in range(count):
+        for b in range(a + 1, count):
+            d = f[:, a] - f[:, b]
+            for k in range(n_ang - 1):
+                if d[k] == 0.0 or np.sign(d[k]) != np.sign(d[k + 1]):
+                    # linear interpolation of the crossing angle
+                    s = d[k] / (d[k] - d[k + 1]) if d[k] != d[k + 1] else 0.0
+                    ang = float(angles[k] + s * (angles[k + 1] - angles[k]))
+                    freq = float(f[k, a] + s * (f[k + 1, a] - f[k, a]))
+                    events.append(SweepEvent("crossing", (a + 1, b + 1), ang, freq))
+            gap = np.abs(d) / (0.5 * (f[:, a] + f[:, b]))
+            for k in range(1, n_ang - 1):
+                if gap[k] < VEERING_GAP and gap[k] <= gap[k - 1] and gap[k] <= gap[k + 1]:
+                    own = np.abs(np.sum(shapes[k - 1][:, a] * shapes[k + 1][:, a]))
+                    norm = np.linalg.norm(shapes[k - 1][:, a]) * np.linalg.norm(shapes[k + 1][:, a])
+                    if norm > 0 and (own / norm) ** 2 < VEERING_MAC:
+                        freq = float(0.5 * (f[k, a] + f[k, b]))
+                        events.append(SweepEvent("veering", (a + 1, b + 1), float(angles[k]), freq))
+    events.sort(key=lambda e: (e.angle_deg, e.modes))
+    return tuple(events)

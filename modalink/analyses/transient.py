@@ -1,0 +1,436 @@
+"""``[analysis.transient]`` and ``modalink simulate``: time histories by the direct or modal path.
+
+Fixed structures use the integrators of :mod:`modalink.solvers.time` on constant matrices.
+A mechanism is integrated as the paper does (kineto-elastodynamics): at every time step the
+rigid-body kinematics is solved at θ(t), the elastic model rebuilt at that configuration and
+loaded by gravity and the rigid-body inertia forces, and the elastic displacements relative to
+the rigid motion advanced (:mod:`modalink.solvers.time.varying`).
+
+Damping: ``ratios`` damping is Rayleigh damping fitted once, to the modes of the scene at θ0
+(the reconstruction's choice, NOTES §2); ``modal`` damping is classical modal damping, with its
+equivalent full C on the direct path.
+
+Initial state: a fixed structure starts at rest (U0 = 0, U̇0 = 0); a mechanism starts in static
+equilibrium under its θ0 load (U0 = K⁻¹R0, U̇0 = 0), which avoids the start-up transient of a
+suddenly applied inertia load. Both can be chosen with ``initial``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from modalink.assembly.configuration import Configuration, SystemMatrices
+from modalink.exceptions import InputError
+from modalink.scene.types import OutputRequest, Scene, TransientAnalysis
+from modalink.solvers.eigen import solve_modes
+from modalink.solvers.time import (
+    HHT,
+    CentralDifference,
+    GeneralizedAlpha,
+    LinearSystem,
+    ModalSuperposition,
+    Newmark,
+    initial_acceleration,
+    modal_damping_matrix,
+    rayleigh_from_ratios,
+)
+from modalink.solvers.time.interface import TimeIntegrator
+from modalink.solvers.time.varying import (
+    ModalBasis,
+    StepMatrices,
+    direct_varying,
+    modal_varying,
+)
+
+__all__ = ["DampingModel", "SimulationResult", "damping_model", "simulate"]
+
+Path = Literal["direct", "modal"]
+
+
+@dataclass(frozen=True)
+class DampingModel:
+    """The damping actually used: Rayleigh coefficients or one modal ratio."""
+
+    kind: Literal["none", "rayleigh", "modal"]
+    alpha: float = 0.0
+    beta: float = 0.0
+    xi: float = 0.0
+    description: str = "no damping"
+
+    def matrix(self, K: sp.csr_matrix, M: sp.csr_matrix) -> sp.csr_matrix | None:
+        """C for the direct path (``None`` for the modal kind: it needs the modes)."""
+        if self.kind == "none":
+            return None
+        if self.kind == "rayleigh":
+            return (self.alpha * M + self.beta * K).tocsr()
+        return None
+
+    def ratios(self, omegas: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Damping ratio of each mode."""
+        w = np.asarray(omegas, dtype=float)
+        if self.kind == "rayleigh":
+            return self.alpha / (2.0 * w) + self.beta * w / 2.0
+        return np.full_like(w, self.xi)
+
+
+def damping_model(scene: Scene) -> DampingModel:
+    """Resolve the scene's damping into Rayleigh coefficients or a modal ratio.
+
+    ``ratios`` damping is fitted to the requested modes of the model at θ0.
+    """
+    d = scene.damping
+    if d.kind == "none":
+        return DampingModel("none")
+    if d.kind == "rayleigh":
+        return DampingModel("rayleigh", alpha=d.alpha, beta=d.beta, description=d.describe())
+    if d.kind == "modal":
+        return DampingModel("modal", xi=d.xi[0], description=d.describe())
+    mats = scene.at().matrices()
+    top = max(d.modes)
+    modes = solve_modes(mats.K, mats.M, top, solver="subspace" if mats.n > 200 else "dense")
+    w = np.sqrt(np.asarray(modes.eigenvalues))
+    i, j = d.modes[0] - 1, d.modes[1] - 1
+    alpha, beta = rayleigh_from_ratios(float(w[i]), float(w[j]), d.xi[0], d.xi[1])
+    text = (
+        f"{d.describe()} at theta0 ({w[i] / (2 * math.pi):.4g} Hz and "
+        f"{w[j] / (2 * math.pi):.4g} Hz): C = {alpha:.6g} M + {beta:.6g} K"
+    )
+    return DampingModel("rayleigh", alpha=alpha, beta=beta, description=text)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time histories of the requested outputs (elastic displacements).
+
+    Attributes
+    ----------
+    path
+        ``"direct"`` or ``"modal"``.
+    integrator
+        Integrator name; ``parameters`` its parameters.
+    dt
+        Time step.
+    time
+        ``(n_steps + 1,)`` times from 0.
+    series
+        ``"node.dof"`` -> ``(n_steps + 1,)`` elastic displacement (relative to the rigid
+        motion for a mechanism).
+    seconds
+        Wall time of the integration.
+    modes
+        Modes used by the modal path (0 for the direct path).
+    static_correction, modal_integration
+        Modal-path options.
+    assumptions, damping
+        Model assumptions and damping, in words.
+    timings
+        Seconds per phase where measured.
+    """
+
+    path: Path
+    integrator: str
+    parameters: dict[str, Any]
+    dt: float
+    time: NDArray[np.float64]
+    series: dict[str, NDArray[np.float64]]
+    seconds: float
+    modes: int
+    static_correction: bool
+    modal_integration: str
+    assumptions: str
+    damping: str
+    initial: str
+    timings: dict[str, float]
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``modalink simulate --json`` document (INTERFACE §2.4)."""
+        return {
+            "path": self.path,
+            "integrator": self.integrator,
+            "dt": self.dt,
+            "time": self.time.tolist(),
+            "series": {k: v.tolist() for k, v in self.series.items()},
+            "seconds": self.seconds,
+            "parameters": self.parameters,
+            "modes": self.modes,
+            "static_correction": self.static_correction,
+            "modal_integration": self.modal_integration,
+            "assumptions": self.assumptions,
+            "damping": self.damping,
+            "initial": self.initial,
+            "timings": self.timings,
+        }
+
+    def to_text(self) -> str:
+        """A short human summary: per series its extreme values."""
+        lines = [
+            f"{self.path} path, {self.integrator} {self.parameters}, dt = {self.dt:g} s, "
+            f"{len(self.time) - 1} steps to t = {self.time[-1]:.6g} s, {self.seconds:.2f} s"
+            + (f", {self.modes} modes" if self.path == "modal" else ""),
+            f"  model: {self.assumptions}; damping: {self.damping}; start: {self.initial}",
+            f"  {'output':>10}  {'min':>13}  {'max':>13}  {'final':>13}",
+        ]
+        for key, values in self.series.items():
+            lines.append(
+                f"  {key:>10}  {values.min():>13.5e}  {values.max():>13.5e}  {values[-1]:>13.5e}"
+            )
+        return "\n".join(lines)
+
+
+def _steps(scene: Scene, req: TransientAnalysis) -> int:
+    if req.duration is not None:
+        total = req.duration
+    else:
+        assert scene.mechanism is not None
+        assert req.revolutions is not None
+        total = req.revolutions * 2.0 * math.pi / abs(scene.mechanism.drive.omega)
+    n = int(round(total / req.dt))
+    if n < 1:
+        raise InputError(f"{scene.file}: analysis.transient: duration {total:g} s is below dt")
+    return n
+
+
+def _selector(
+    config: Configuration, mats: SystemMatrices, outputs: tuple[OutputRequest, ...]
+) -> tuple[sp.csr_matrix, list[str]]:
+    rows: list[sp.csr_matrix] = []
+    names: list[str] = []
+    for req in outputs:
+        for dof in req.dofs:
+            rows.append(mats.selector(req.node, dof))
+            names.append(f"{req.node}.{dof}")
+    if not rows:
+        raise InputError(
+            f"{config.scene.file}: analysis.transient.outputs: no outputs requested; add "
+            'outputs = [ { node = N, dofs = ["ux"] } ]'
+        )
+    return sp.vstack(rows).tocsr(), names
+
+
+def _integrator(req: TransientAnalysis) -> TimeIntegrator:
+    if req.integrator == "newmark":
+        return Newmark(beta=req.beta, gamma=req.gamma)
+    if req.integrator == "hht":
+        return HHT(req.alpha)
+    if req.integrator == "generalized-alpha":
+        return GeneralizedAlpha(req.rho_inf)
+    return CentralDifference()
+
+
+def _modal_count(req: TransientAnalysis, finite: int, file: str) -> int:
+    count = req.modal.count
+    if count == "all":
+        return finite
+    if count > finite:
+        raise InputError(
+            f"{file}: analysis.transient.modal.count: {count} modes asked, the model has "
+            f"{finite} finite modes"
+        )
+    return count
+
+
+def _modes(
+    K: sp.csr_matrix, M: sp.csr_matrix, count: int, start: NDArray[np.float64] | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    n = K.shape[0]
+    solver: Literal["dense", "subspace"] = "dense" if (n <= 600 or count > n // 3) else "subspace"
+    modes = solve_modes(K, M, count, solver=solver, start=start if solver == "subspace" else None)
+    return np.asarray(modes.shapes), np.sqrt(np.asarray(modes.eigenvalues))
+
+
+def simulate(
+    scene: Scene,
+    path: Path | None = None,
+    request: TransientAnalysis | None = None,
+    initial: Literal["rest", "static"] | None = None,
+) -> SimulationResult:
+    """Integrate the scene's transient by the direct or the modal path.
+
+    Parameters
+    ----------
+    scene
+        The scene; its ``[analysis.transient]`` gives dt, duration, integrator and outputs.
+    path
+        ``"direct"`` or ``"modal"`` (default: the first of the scene's ``paths``).
+    request
+        Overrides the scene's ``[analysis.transient]`` (e.g. another dt or modal count).
+    initial
+        ``"rest"`` or ``"static"`` (default: rest for a fixed structure, static equilibrium
+        under the θ0 load for a mechanism).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    req = request if request is not None else scene.analysis.transient
+    if req is None:
+        raise InputError(f"{scene.file}: simulate needs an [analysis.transient] table")
+    chosen: Path = path if path is not None else req.paths[0]
+    if chosen not in ("direct", "modal"):
+        raise InputError(f"path must be 'direct' or 'modal', got {chosen!r}")
+    start_kind = initial or ("static" if scene.mechanism is not None else "rest")
+    n_steps = _steps(scene, req)
+    damping = damping_model(scene)
+    config0 = scene.at()
+    mats0 = config0.matrices()
+    S, names = _selector(config0, mats0, req.outputs)
+    if scene.mechanism is None:
+        hist_t, hist_u, seconds, modes_used, params, timings = _fixed(
+            config0, mats0, req, chosen, damping, S, n_steps, start_kind
+        )
+        integrator = req.integrator if chosen == "direct" else "newmark"
+    else:
+        hist_t, hist_u, seconds, modes_used, params, timings = _moving(
+            scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind
+        )
+        integrator = "newmark"
+    series = {}
+    for k, name in enumerate(names):
+        col = np.array(hist_u[:, k], dtype=float)
+        col.setflags(write=False)
+        series[name] = col
+    t = np.array(hist_t, dtype=float)
+    t.setflags(write=False)
+    return SimulationResult(
+        path=chosen,
+        integrator=integrator,
+        parameters=params,
+        dt=req.dt,
+        time=t,
+        series=series,
+        seconds=seconds,
+        modes=modes_used,
+        static_correction=req.modal.static_correction if chosen == "modal" else False,
+        modal_integration=req.modal.integration if chosen == "modal" else "",
+        assumptions=scene.model.describe(),
+        damping=damping.description,
+        initial=start_kind,
+        timings=timings,
+    )
+
+
+def _initial_state(K: sp.csr_matrix, R0: NDArray[np.float64], kind: str) -> NDArray[np.float64]:
+    if kind == "rest":
+        return np.zeros(K.shape[0])
+    return np.asarray(spla.splu(sp.csc_matrix(K)).solve(R0))
+
+
+def _fixed(
+    config: Configuration,
+    mats: SystemMatrices,
+    req: TransientAnalysis,
+    path: Path,
+    damping: DampingModel,
+    S: sp.csr_matrix,
+    n_steps: int,
+    start_kind: str,
+) -> tuple[Any, Any, float, int, dict[str, Any], dict[str, float]]:
+    K, M = mats.K, mats.M
+
+    def load(t: float) -> NDArray[np.float64]:
+        return config.load_vector(mats, t)
+
+    u0 = _initial_state(K, load(0.0), start_kind)
+    v0 = np.zeros(mats.n)
+    finite = mats.n - mats.massless_dofs
+    if path == "direct":
+        C = damping.matrix(K, M)
+        if damping.kind == "modal":
+            phi, w = _modes(K, M, finite, None)
+            C = modal_damping_matrix(M, phi, w, damping.xi)
+        integrator = _integrator(req)
+        system = LinearSystem(K=K, M=M, C=C, load=load)
+        hist = integrator.solve(system, u0, v0, req.dt, n_steps, outputs=S)
+        return hist.t, hist.u, hist.seconds, 0, dict(hist.parameters), {}
+    count = _modal_count(req, finite, config.scene.file)
+    t0 = time.perf_counter()
+    phi, w = _modes(K, M, count, None)
+    t_modes = time.perf_counter() - t0
+    modal = ModalSuperposition(
+        phi,
+        w,
+        damping.ratios(w),
+        integration=req.modal.integration,
+        static_correction=req.modal.static_correction,
+        newmark=Newmark(beta=req.beta, gamma=req.gamma),
+    )
+    system = LinearSystem(K=K, M=M, C=None, load=load)
+    hist = modal.solve(system, u0, v0, req.dt, n_steps, outputs=S)
+    params = {"beta": req.beta, "gamma": req.gamma}
+    return hist.t, hist.u, hist.seconds + t_modes, count, params, {"modes": t_modes}
+
+
+def _moving(
+    scene: Scene,
+    config0: Configuration,
+    mats0: SystemMatrices,
+    req: TransientAnalysis,
+    path: Path,
+    damping: DampingModel,
+    S: sp.csr_matrix,
+    n_steps: int,
+    start_kind: str,
+) -> tuple[Any, Any, float, int, dict[str, Any], dict[str, float]]:
+    from modalink.kinematics import MechanismSolver
+
+    if req.integrator != "newmark":
+        raise InputError(
+            f"{scene.file}: analysis.transient.integrator: {req.integrator!r} is not available "
+            "for a moving mechanism yet; use 'newmark'"
+        )
+    kin = MechanismSolver(scene)
+    previous: list[Any] = [config0.kinematic_state]
+    finite = mats0.n - mats0.massless_dofs
+    count = _modal_count(req, finite, scene.file) if path == "modal" else finite
+    kin_seconds = [0.0]
+
+    def system_at(t: float) -> StepMatrices:
+        t0 = time.perf_counter()
+        state = kin.at_time(t, previous[-1])
+        previous[-1] = state
+        kin_seconds[0] += time.perf_counter() - t0
+        config = scene.at(state.theta, kinematic_state=state)
+        mats = config.matrices(check=False)
+        C = damping.matrix(mats.K, mats.M)
+        if damping.kind == "modal" and path == "direct":
+            phi, w = _modes(mats.K, mats.M, finite, None)
+            C = modal_damping_matrix(mats.M, phi, w, damping.xi)
+        return StepMatrices(K=mats.K, M=mats.M, C=C, R=config.load_vector(mats, t))
+
+    R0 = config0.load_vector(mats0, 0.0)
+    u0 = _initial_state(mats0.K, R0, start_kind)
+    v0 = np.zeros(mats0.n)
+    C0 = damping.matrix(mats0.K, mats0.M)
+    a0 = initial_acceleration(LinearSystem(K=mats0.K, M=mats0.M, C=C0, load=lambda t: R0), u0, v0)
+    params = {"beta": req.beta, "gamma": req.gamma}
+    if path == "direct":
+        hist = direct_varying(system_at, u0, v0, a0, req.dt, n_steps, S, req.beta, req.gamma)
+        modes_used = 0
+    else:
+        if req.modal.integration != "newmark":
+            raise InputError(
+                f"{scene.file}: analysis.transient.modal.integration: 'exact' modal "
+                "integration is for fixed structures; a moving mechanism uses 'newmark'"
+            )
+
+        def modes_at(m: StepMatrices, prev: ModalBasis | None) -> ModalBasis:
+            phi, w = _modes(m.K, m.M, count, None if prev is None else prev.shapes)
+            return ModalBasis(shapes=phi, omegas=w, xi=damping.ratios(w))
+
+        hist = modal_varying(
+            system_at, modes_at, u0, v0, a0, req.dt, n_steps, S, req.beta, req.gamma,
+            static_correction=req.modal.static_correction,
+        )  # fmt: skip
+        modes_used = hist.modes_used
+    timings = dict(hist.timings)
+    timings["kinematics"] = kin_seconds[0]
+    timings["matrices"] = timings.get("matrices", 0.0) - kin_seconds[0]
+    return hist.t, hist.u, hist.seconds, modes_used, params, timings

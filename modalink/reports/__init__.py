@@ -1,0 +1,1 @@
+"""Reports and output files: atomic writing, tables, plots, the HTML report."""
