@@ -37,15 +37,16 @@ W, H = 0.01, 0.02
 SEC = rectangle(W, H)
 
 
-def static(text: str, node: int, force=(0, 0, 0), moment=(0, 0, 0)):
-    """Solve K q = Tᵀ R for a nodal load; return the node's six global displacements."""
+def static(text: str, node: int, force=(0, 0, 0), moment=(0, 0, 0), read: int | None = None):
+    """Solve K q = Tᵀ R for a load at ``node``; return the six global displacements of ``read``
+    (default: the loaded node)."""
     text += f"[[loads]]\nnode = {node}\nforce = {vec(force)}\nmoment = {vec(moment)}\n"
     config = parse_scene(text).at()
     mats = config.matrices()
     r = mats.T.T @ config.nodal_load(0.0)
     q = spla.spsolve(mats.K.tocsc(), r)
     u = mats.T @ q
-    k = config.mesh.index(node)
+    k = config.mesh.index(node if read is None else read)
     return u[6 * k : 6 * k + 6]
 
 
@@ -309,3 +310,41 @@ def test_free_hinge_is_a_mechanism():
 def test_fine_mesh_is_not_flagged_singular():
     # 2000 elements in one cantilever: K's condition number ~ n^4 ~ 1e13, yet not singular.
     parse_scene(cantilever(1.0, 2000)).at().check()
+
+
+# -------------------------------------------------------------------- rigid links and masses
+
+
+def test_rigid_link_transmits_force_and_moment():
+    # Node 3 follows node 2 rigidly at offset d. A force F at node 3 is statically the force F
+    # plus the moment d x F at node 2, and u_3 = u_2 + theta_2 x d (rigid-body kinematics).
+    d = np.array([0.05, 0.1, -0.02])
+    coords = {1: (0, 0, 0), 2: (0.5, 0, 0), 3: tuple(np.array([0.5, 0, 0]) + d)}
+    base = header() + nodes_table(coords) + element(1, 1, 2, subdivide=3) + support(1)
+    linked = base + "[[rigid_links]]\nmaster = 2\nslave = 3\n"
+    F = np.array([10.0, -20.0, 35.0])
+    u_slave = static(linked, 3, force=F)
+    u_master = static(linked, 3, force=F, read=2)
+    # reference without the link: node 2 loaded by F and d x F
+    text = header() + nodes_table({1: (0, 0, 0), 2: (0.5, 0, 0)}) + element(1, 1, 2, subdivide=3)
+    text += support(1)
+    u_ref = static(text, 2, force=F, moment=np.cross(d, F))
+    np.testing.assert_allclose(u_master, u_ref, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(u_slave[:3], u_ref[:3] + np.cross(u_ref[3:], d), rtol=1e-10)
+    np.testing.assert_allclose(u_slave[3:], u_ref[3:], rtol=1e-10)
+
+
+def test_tip_mass_on_light_cantilever():
+    # A light cantilever (beam mass m_b = 1e-4 of the 5 kg tip mass): Rayleigh's estimate
+    # omega^2 = (3EI/L^3) / (m_tip + 33/140 m_b) (Blevins, Formulas for Natural Frequency and
+    # Mode Shape, Table 8-1 case 'cantilever with end mass'), exact to O((m_b/m_tip)^2).
+    L, m_tip = 0.4, 5.0
+    rho = 1e-4 * m_tip / (SEC["A"] * L)
+    light = {"E": E, "nu": NU, "rho": rho}
+    text = header(material=light) + nodes_table({1: (0, 0, 0), 2: (L, 0, 0)})
+    text += element(1, 1, 2, subdivide=4) + support(1)
+    text += f"[[masses]]\nnode = 2\nmass = {m_tip}\n"
+    w = frequencies(text, 1)
+    k_bend = 3 * E * SEC["Iz"] / L**3  # weak axis: bending about z (width 0.01 along y)
+    m_beam = rho * SEC["A"] * L
+    assert w[0] == pytest.approx(math.sqrt(k_bend / (m_tip + 33 / 140 * m_beam)), rel=1e-6)
