@@ -250,6 +250,8 @@ def _joint_constraints(
                 supports += [Support(node=a, fixed=DOF_NAMES)]
                 links.append(RigidLink(master=a, slave=b))
                 continue
+            if first == "ground":
+                supports.append(Support(node=a, fixed=DOF_NAMES))
             links.append(RigidLink(master=a, slave=b))
             elems = tuple(e.id for e in scene.elements if b in e.nodes and e.id in by_body[second])
             if elems:
@@ -262,16 +264,14 @@ def _joint_constraints(
                 supports.append(Support(node=joint.node, fixed=DOF_NAMES))
                 continue
             axis = frame @ np.asarray(joint.axis)
-            if second == "ground":
-                elems = tuple(
-                    e.id for e in scene.elements if joint.node in e.nodes and e.id in by_body[first]
-                )
-            else:
-                elems = tuple(
-                    e.id
-                    for e in scene.elements
-                    if joint.node in e.nodes and e.id in by_body[second]
-                )
+            moving = first if second == "ground" else second
+            elems = tuple(
+                e.id for e in scene.elements if joint.node in e.nodes and e.id in by_body[moving]
+            )
+            if "ground" in joint.bodies:
+                # pinned to the ground: the node itself is fixed, the moving body's element
+                # ends there rotate about the axis
+                supports.append(Support(node=joint.node, fixed=DOF_NAMES))
             hinges.append(Hinge(node=joint.node, axis=tuple(axis), elements=elems))
         else:
             assert joint.direction is not None
