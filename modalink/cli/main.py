@@ -158,6 +158,27 @@ def _cmd_sweep(args: argparse.Namespace) -> Outcome:
     return Outcome(result.to_json(), text)
 
 
+def _cmd_run(args: argparse.Namespace) -> Outcome:
+    from modalink.analyses.run import run
+    from modalink.scene import load_scene
+
+    scene = load_scene(args.scene)
+    say = None
+    if sys.stderr.isatty():
+
+        def say(stage: str) -> None:
+            sys.stderr.write(f"modalink run: {stage}\n")
+            sys.stderr.flush()
+
+    result = run(scene, args.output, progress=say)
+    lines = [f"{scene.file}: {', '.join(f'{k} {v:.1f} s' for k, v in result.seconds.items())}"]
+    if result.modes is not None:
+        f = ", ".join(f"{x:.3f}" for x in result.modes.modes.frequencies_hz)
+        lines.append(f"  frequencies at theta0 (Hz): {f}")
+    lines.append(f"  report: {result.files['report']}")
+    return Outcome(result.to_json(), "\n".join(lines))
+
+
 def _mode_count(text: str) -> int | str:
     if text == "all":
         return "all"
@@ -259,6 +280,8 @@ def _parser() -> argparse.ArgumentParser:
         help="direct time steps as fractions of the scene's dt (default 1 0.5 2)",
     )  # fmt: skip
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
+    p = command("run", "every analysis the scene asks for, and the HTML report", _cmd_run)
+    p.add_argument("-o", "--output", default="modalink-report", help="report folder")
     return parser
 
 

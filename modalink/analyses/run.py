@@ -1,0 +1,164 @@
+"""``modalink run``: every analysis the scene asks for (and nothing else), then the report.
+
+Stages, each only when its table is present in the scene:
+
+* ``[analysis.modes]`` — the certified modes at θ0;
+* ``[analysis.sweep]`` — frequencies per crank position (needs ``[mechanism]``);
+* ``[analysis.transient]`` — the time histories of every requested path; when both paths are
+  asked for, also their comparison over a grid of methods (:mod:`modalink.validation.compare`)
+  and the stability study of the integrators and of the scene at its Δt.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from modalink.analyses.modes import ModalAnalysis, modal_analysis
+from modalink.analyses.summary import ModelSummary, summarize
+from modalink.analyses.sweep import SweepResult, sweep
+from modalink.analyses.transient import SimulationResult, simulate
+from modalink.scene.types import Scene
+
+if TYPE_CHECKING:
+    from modalink.validation.compare import Comparison
+
+__all__ = ["RunResult", "run"]
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Everything ``modalink run`` computed, and the files it wrote.
+
+    Attributes
+    ----------
+    summary
+        The model summary.
+    modes, sweep, transients, comparison, stability
+        Each stage's result, or ``None`` / empty when the scene did not ask for it.
+    files
+        Written files by name (``report`` is the HTML page).
+    seconds
+        Per stage wall time.
+    """
+
+    summary: ModelSummary
+    modes: ModalAnalysis | None
+    sweep: SweepResult | None
+    transients: tuple[SimulationResult, ...]
+    comparison: Comparison | None
+    stability: Any
+    files: dict[str, Path] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON summary: the stages run, their key results, and the files."""
+        doc: dict[str, Any] = {
+            "summary": self.summary.to_json(),
+            "stages": list(self.seconds),
+            "seconds": self.seconds,
+            "files": {k: str(v) for k, v in self.files.items()},
+        }
+        if self.modes is not None:
+            doc["modes"] = self.modes.to_json()
+        if self.sweep is not None:
+            doc["sweep"] = {
+                "angles_deg": self.sweep.angles_deg.tolist(),
+                "extremes": self.sweep.extremes(),
+                "events": [e.to_json() for e in self.sweep.events],
+            }
+        if self.transients:
+            doc["transients"] = [
+                {"path": t.path, "seconds": t.seconds, "steps": len(t.time) - 1,
+                 "peaks": {k: float(abs(v).max()) for k, v in t.series.items()}}
+                for t in self.transients
+            ]  # fmt: skip
+        if self.comparison is not None:
+            doc["compare"] = self.comparison.to_json()
+        return doc
+
+
+def run(scene: Scene, out_dir: str | Path, progress: Progress | None = None) -> RunResult:
+    """Run the scene's analyses and write the report ``out_dir/report.html`` with its figures.
+
+    Parameters
+    ----------
+    scene
+        The scene.
+    out_dir
+        Output folder (created if missing).
+    progress
+        Called with a short message as each stage starts.
+
+    Returns
+    -------
+    RunResult
+    """
+    from modalink.reports.html import write_report
+
+    out = Path(out_dir)
+    say = progress or (lambda _msg: None)
+    seconds: dict[str, float] = {}
+
+    def stage(name: str, fn: Callable[[], Any]) -> Any:
+        say(name)
+        t0 = time.perf_counter()
+        value = fn()
+        seconds[name] = time.perf_counter() - t0
+        return value
+
+    summary = stage("check", lambda: summarize(scene))
+    a = scene.analysis
+    modes = stage("modes", lambda: modal_analysis(scene)) if a.modes is not None else None
+    swept = stage("sweep", lambda: sweep(scene)) if a.sweep is not None else None
+    transients: tuple[SimulationResult, ...] = ()
+    comparison = None
+    stability = None
+    if a.transient is not None:
+        req = a.transient
+        transients = tuple(
+            stage(f"transient ({path})", lambda path=path: simulate(scene, path))
+            for path in req.paths
+        )
+        if len(req.paths) == 2:
+            from modalink.validation.compare import compare
+
+            comparison = stage("compare", lambda: compare(scene))
+        stability = stage("stability", lambda: _stability(scene))
+    result = RunResult(
+        summary=summary,
+        modes=modes,
+        sweep=swept,
+        transients=transients,
+        comparison=comparison,
+        stability=stability,
+        seconds=seconds,
+    )
+    say("report")
+    files = write_report(scene, result, out)
+    return RunResult(
+        summary=summary,
+        modes=modes,
+        sweep=swept,
+        transients=transients,
+        comparison=comparison,
+        stability=stability,
+        files=files,
+        seconds=seconds,
+    )
+
+
+def _stability(scene: Scene) -> Any:
+    """The integrator study and the scene study at the scene's Δt."""
+    import numpy as np
+
+    from modalink.validation import stability
+
+    integrators = stability.integrator_study(dt_over_T=np.logspace(-3, 2, 101))
+    at_scene = stability.scene_study(scene)
+    return integrators, at_scene

@@ -1,0 +1,265 @@
+"""The HTML report of ``modalink run``: one self-contained page, its figures beside it."""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from modalink.reports.files import write_text
+from modalink.reports.sweep import write_sweep
+from modalink.reports.transient import plot_histories, write_simulation
+from modalink.scene.types import Scene
+
+if TYPE_CHECKING:
+    from modalink.analyses.run import RunResult
+
+__all__ = ["SECTIONS", "write_report"]
+
+#: Section ids of the report, in order (those whose stage did not run are left out).
+SECTIONS = ("model", "modes", "sweep", "transient", "compare", "stability")
+
+_CSS = """
+body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em;
+       color: #222; line-height: 1.45; }
+h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: .2em; }
+table { border-collapse: collapse; margin: .6em 0 1.2em; font-size: .92em; }
+th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: right; }
+th { background: #f3f3f3; } td.l, th.l { text-align: left; }
+img { max-width: 100%; border: 1px solid #ddd; margin: .5em 0; }
+.note { background: #f7f7f2; border-left: 4px solid #b9b37a; padding: .5em .9em; }
+code { background: #f3f3f3; padding: 0 .2em; }
+"""
+
+
+def _e(text: Any) -> str:
+    return html.escape(str(text))
+
+
+def _table(head: list[str], rows: list[list[Any]], left: int = 1) -> str:
+    th = "".join(
+        f'<th class="l">{_e(h)}</th>' if i < left else f"<th>{_e(h)}</th>"
+        for i, h in enumerate(head)
+    )
+    body = "".join(
+        "<tr>"
+        + "".join(
+            f'<td class="l">{_e(c)}</td>' if i < left else f"<td>{_e(c)}</td>"
+            for i, c in enumerate(r)
+        )
+        + "</tr>"
+        for r in rows
+    )
+    return f"<table><tr>{th}</tr>{body}</table>"
+
+
+def _img(name: str, alt: str) -> str:
+    return f'<img src="{_e(name)}" alt="{_e(alt)}">'
+
+
+def _model(scene: Scene, result: RunResult) -> str:
+    s = result.summary
+    rows = [
+        ["nodes (mesh / scene)", f"{s.nodes} / {s.scene_nodes}"],
+        ["elements (mesh / scene)", f"{s.elements} / {s.scene_elements}"],
+        ["free DOFs (massless)", f"{s.dofs} ({s.massless_dofs})"],
+        ["total mass", f"{s.mass_kg:.6g} kg"],
+        ["beam theory, mass, gravity", s.assumptions],
+        ["damping", s.damping],
+        ["mechanism", "yes" if s.mechanism else "no (fixed structure)"],
+        ["analyses run", ", ".join(result.seconds)],
+    ]
+    mech = ""
+    if scene.mechanism is not None:
+        d = scene.mechanism.drive
+        mech = (
+            f"<p>Mechanism: {len(scene.mechanism.bodies)} bodies, "
+            f"{len(scene.mechanism.joints)} joints; drive at joint <code>{_e(d.joint)}</code>, "
+            f"ω = {d.omega:g} rad/s, ε = {d.epsilon:g} rad/s², θ0 = {math.degrees(d.theta0):g}°"
+            f"{', locked (the crank is a cantilever in the elastic model)' if d.locked else ''}."
+            " At every crank position the rigid-body kinematics is solved first; the elastic "
+            "displacements are relative to the rigid motion and loaded by gravity and the "
+            "rigid-body inertia forces R = M (g − a<sub>rigid</sub>).</p>"
+        )
+    cons = "".join(f"<li>{_e(c)}</li>" for c in s.constraints)
+    return (
+        '<h2 id="model">Model and assumptions</h2>'
+        + _table(["quantity", "value"], rows, left=2)
+        + mech
+        + f"<details><summary>{len(s.constraints)} constraints at θ0</summary><ul>{cons}</ul>"
+        "</details>"
+        + '<p class="note">Geometry: where the source paper is silent (its Fig. 1 is lost) the '
+        "scene follows the reconstruction in <code>shared/paper/NOTES.md</code> §2 (node "
+        "coordinates, bodies, joints, damping 2 % on modes 1 and 2, Newmark average "
+        "acceleration). Every figure states the model assumptions.</p>"
+    )
+
+
+def _modes(result: RunResult) -> str:
+    m = result.modes
+    if m is None:
+        return ""
+    c = m.modes.certificate
+    rows = [
+        [k + 1, f"{f:.6f}", f"{r:.2e}"]
+        for k, (f, r) in enumerate(zip(m.modes.frequencies_hz, c.relative_residuals, strict=True))
+    ]
+    where = "" if m.theta is None else f" at θ = {math.degrees(m.theta):g}°"
+    return (
+        f'<h2 id="modes">Natural frequencies{_e(where)}</h2>'
+        + _table(["mode", "frequency (Hz)", "relative residual"], rows)
+        + f"<p>Certificate ({_e(m.modes.solver)}): max relative residual "
+        f"{c.max_relative_residual:.2e}, M-orthogonality {c.max_orthogonality_error:.2e}, "
+        f"Sturm count {c.sturm_count} ({'ok' if c.sturm_ok else 'MISMATCH'}), "
+        f"{c.iterations} iterations.</p>"
+    )
+
+
+def _sweep(result: RunResult, files: dict[str, Path]) -> str:
+    s = result.sweep
+    if s is None:
+        return ""
+    rows = [
+        [e["mode"], f"{e['min_hz']:.4f}", f"{e['min_angle_deg']:g}", f"{e['max_hz']:.4f}",
+         f"{e['max_angle_deg']:g}"]
+        for e in s.extremes()
+    ]  # fmt: skip
+    events = "".join(
+        f"<li>{_e(ev.kind)} of modes {ev.modes[0]} and {ev.modes[1]} near θ = "
+        f"{ev.angle_deg:.4g}° ({ev.frequency_hz:.4g} Hz)</li>"
+        for ev in s.events
+    )
+    return (
+        '<h2 id="sweep">Frequencies per crank position</h2>'
+        + _img(files["sweep_png"].name, "frequency against crank angle")
+        + _table(["mode", "min (Hz)", "at θ (°)", "max (Hz)", "at θ (°)"], rows)
+        + (f"<p>Crossings and veerings:</p><ul>{events}</ul>" if events else "")
+        + f"<p>{len(s.angles_deg)} positions; curves tracked by mass-weighted MAC "
+        f"(smallest {s.track_mac.min():.3f}); {int(s.iterations.sum())} subspace iterations "
+        f"({'warm-started' if s.warm_start else 'cold'}); max residual "
+        f"{s.max_residual.max():.2e}; Sturm checks "
+        f"{'all passed' if s.sturm_ok.all() else 'FAILED'}. Data: "
+        f"<code>{_e(files['sweep_csv'].name)}</code>, <code>{_e(files['sweep_json'].name)}"
+        "</code>.</p>"
+    )
+
+
+def _transient(result: RunResult, files: dict[str, Path]) -> str:
+    if not result.transients:
+        return ""
+    parts = ['<h2 id="transient">Elastic vibration</h2>']
+    first = result.transients[0]
+    parts.append(
+        _img(files[f"simulate_{first.path}_png"].name, "time histories")
+        + f"<p>{_e(first.path)} path: {len(first.time) - 1} steps of Δt = {first.dt:g} s; "
+        f"damping: {_e(first.damping)}; initial state: {_e(first.initial)}.</p>"
+    )
+    if len(result.transients) == 2:
+        d, m = result.transients
+        errs = [
+            float(np.abs(m.series[k] - d.series[k]).max() / max(np.abs(d.series[k]).max(), 1e-300))
+            for k in d.series
+        ]
+        parts.append(
+            _img(files["overlay_png"].name, "modal against direct path")
+            + f"<p>Modal path ({m.modes} modes, static correction "
+            f"{'on' if m.static_correction else 'off'}) against the direct path: max difference "
+            f"{max(errs):.3e} of the peak. Both solve the same equations; with every mode they "
+            "agree to round-off (the compare table below).</p>"
+        )
+    rows = [
+        [r.path, k, f"{v.min():.4e}", f"{v.max():.4e}"]
+        for r in result.transients
+        for k, v in r.series.items()
+    ]
+    parts.append(_table(["path", "output", "min", "max"], rows, left=2))
+    return "".join(parts)
+
+
+def _compare(result: RunResult, files: dict[str, Path]) -> str:
+    c = result.comparison
+    if c is None:
+        return ""
+    md = files.get("compare_md")
+    rows = []
+    for level in (1e-1, 1e-2, 1e-3):
+        best = c.cheapest(level)
+        rows.append([f"{level:g}", best.label if best else "none certified",
+                     f"{best.seconds:.3f}" if best else ""])  # fmt: skip
+    return (
+        '<h2 id="compare">Modal against direct: error against run time</h2>'
+        + _img(files["compare_png"].name, "Pareto plot of error against run time")
+        + _table(["error level (of the peak)", "cheapest method", "seconds"], rows, left=2)
+        + (
+            f"<p>Full table: <code>{_e(md.name)}</code>, "
+            f"<code>{_e(files['compare_csv'].name)}</code>.</p>"
+            if md
+            else ""
+        )  # fmt: skip
+    )
+
+
+def _stability(result: RunResult, files: dict[str, Path]) -> str:
+    if result.stability is None:
+        return ""
+    imgs = "".join(
+        _img(p.name, key) for key, p in files.items() if key.startswith("stability_") and
+        p.suffix == ".png"
+    )  # fmt: skip
+    _, scene_study = result.stability
+    text = scene_study.to_text() if hasattr(scene_study, "to_text") else ""
+    return (
+        '<h2 id="stability">Stability and accuracy of the time integration</h2>'
+        + imgs
+        + (f"<pre>{_e(text)}</pre>" if text else "")
+    )
+
+
+def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Path]:
+    """Write every figure and table of ``result`` and ``report.html`` into ``out_dir``."""
+    files: dict[str, Path] = {}
+    if result.sweep is not None:
+        for k, p in write_sweep(result.sweep, out_dir, title=scene.title).items():
+            files[f"sweep_{k}"] = p
+    omega = scene.mechanism.drive.omega if scene.mechanism is not None else None
+    for r in result.transients:
+        for k, p in write_simulation(r, out_dir, title=scene.title, omega=omega).items():
+            files[f"simulate_{r.path}_{k}"] = p
+    if len(result.transients) == 2:
+        files["overlay_png"] = plot_histories(
+            list(result.transients), out_dir / "overlay.png",
+            title="Modal (dashed) against direct (solid) path", omega=omega,
+        )  # fmt: skip
+    if result.comparison is not None:
+        from modalink.reports.compare import write_compare
+
+        for k, p in write_compare(result.comparison, out_dir, title=scene.title).items():
+            files[f"compare_{k}"] = p
+    if result.stability is not None:
+        from modalink.reports.stability import write_stability
+
+        integrators, at_scene = result.stability
+        for k, p in write_stability(integrators, at_scene, out_dir).items():
+            files[f"stability_{k}"] = Path(p)
+    body = "".join(
+        [
+            f"<h1>{_e(scene.title or scene.file)}</h1>",
+            f"<p>Scene <code>{_e(scene.file)}</code>, analysed by modalink.</p>",
+            _model(scene, result),
+            _modes(result),
+            _sweep(result, files),
+            _transient(result, files),
+            _compare(result, files),
+            _stability(result, files),
+        ]
+    )
+    page = (
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+        f"<title>{_e(scene.title or 'modalink report')}</title><style>{_CSS}</style></head>"
+        f"<body>{body}</body></html>\n"
+    )
+    files["report"] = write_text(out_dir / "report.html", page)
+    return files
