@@ -11,6 +11,7 @@ Stages, each only when its table is present in the scene:
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -122,7 +123,7 @@ def run(scene: Scene, out_dir: str | Path, progress: Progress | None = None) -> 
     if a.transient is not None:
         req = a.transient
         transients = tuple(
-            stage(f"transient ({path})", lambda path=path: simulate(scene, path))
+            stage(f"transient ({path})", functools.partial(simulate, scene, path))
             for path in req.paths
         )
         if len(req.paths) == 2:
