@@ -353,13 +353,13 @@ def test_ground_pivots_are_pinned_in_the_elastic_model(triple_rocker):
     # same model as with an explicit support at node 4 results.
     scene, toggle = triple_rocker
     theta = toggle - math.radians(1.0)
-    plain = solve_modes(*_km(scene.at(theta)), 3, solver="dense")
+    plain = solve_modes(*_config_km(scene.at(theta)), 3, solver="dense")
     pinned = dataclasses.replace(scene, supports=(Support(node=4, fixed=_ALL),))
-    explicit = solve_modes(*_km(pinned.at(theta)), 3, solver="dense")
+    explicit = solve_modes(*_config_km(pinned.at(theta)), 3, solver="dense")
     np.testing.assert_allclose(plain.eigenvalues, explicit.eigenvalues, rtol=1e-12)
 
 
-def _km(config):
+def _config_km(config):
     mats = config.matrices()
     return mats.K, mats.M
 

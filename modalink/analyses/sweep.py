@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from modalink.exceptions import InputError
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
+from modalink.solvers.threads import small_model_threads
 
 __all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
 
@@ -247,8 +248,30 @@ def sweep(
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
 
-    n_ang = len(angles)
     guard = min(4, count)
+    from modalink.kinematics import MechanismSolver
+
+    states = MechanismSolver(scene).sweep(np.radians(angles))
+    with small_model_threads(scene.at().dofmap.n_free):
+        return _sweep_loop(
+            scene, angles, states, count, guard, solver, warm_start, tolerance, rng, progress, t0
+        )
+
+
+def _sweep_loop(
+    scene: Scene,
+    angles: NDArray[np.float64],
+    states: Any,
+    count: int,
+    guard: int,
+    solver: Literal["subspace", "arpack", "slepc", "dense"],
+    warm_start: bool,
+    tolerance: float,
+    rng: np.random.Generator,
+    progress: Progress | None,
+    t0: float,
+) -> SweepResult:
+    n_ang = len(angles)
     tracked = np.full((n_ang, count), np.nan)
     sorted_f = np.full((n_ang, count), np.nan)
     track_mac = np.ones(n_ang)
@@ -258,9 +281,6 @@ def sweep(
     max_res = np.zeros(n_ang)
     sturm = np.zeros(n_ang, dtype=bool)
     track_index = np.arange(count)  # current sorted index of each tracked curve
-    from modalink.kinematics import MechanismSolver
-
-    states = MechanismSolver(scene).sweep(np.radians(angles))
     prev_shapes: NDArray[np.float64] | None = None
     history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
     for k, (angle, state) in enumerate(zip(angles, states, strict=False)):

@@ -31,6 +31,7 @@ from modalink.assembly.configuration import Configuration, SystemMatrices
 from modalink.exceptions import InputError
 from modalink.scene.types import OutputRequest, Scene, TransientAnalysis
 from modalink.solvers.eigen import solve_modes
+from modalink.solvers.threads import small_model_threads
 from modalink.solvers.time import (
     HHT,
     CentralDifference,
@@ -282,16 +283,17 @@ def simulate(
     config0 = scene.at()
     mats0 = config0.matrices()
     S, names = _selector(config0, mats0, req.outputs)
-    if scene.mechanism is None:
-        hist_t, hist_u, seconds, modes_used, params, timings = _fixed(
-            config0, mats0, req, chosen, damping, S, n_steps, start_kind
-        )
-        integrator = req.integrator if chosen == "direct" else "newmark"
-    else:
-        hist_t, hist_u, seconds, modes_used, params, timings = _moving(
-            scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind
-        )
-        integrator = "newmark"
+    with small_model_threads(mats0.n):
+        if scene.mechanism is None:
+            hist_t, hist_u, seconds, modes_used, params, timings = _fixed(
+                config0, mats0, req, chosen, damping, S, n_steps, start_kind
+            )
+            integrator = req.integrator if chosen == "direct" else "newmark"
+        else:
+            hist_t, hist_u, seconds, modes_used, params, timings = _moving(
+                scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind
+            )
+            integrator = "newmark"
     series = {}
     for k, name in enumerate(names):
         col = np.array(hist_u[:, k], dtype=float)

@@ -24,11 +24,10 @@ short span of the motion, :attr:`CompareGrid.revolutions` = 0.25 crank revolutio
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -38,6 +37,7 @@ from numpy.typing import NDArray
 from modalink.analyses.transient import SimulationResult, simulate
 from modalink.exceptions import InputError
 from modalink.scene.types import Scene, TransientAnalysis
+from modalink.solvers.threads import blas_threads
 
 __all__ = [
     "CompareGrid",
@@ -490,20 +490,6 @@ def error_norms(
 # ----------------------------------------------------------------------------- runs
 
 
-@contextlib.contextmanager
-def _blas_threads(n: int | None) -> Iterator[None]:
-    if n is None:
-        yield
-        return
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - threadpoolctl comes with scipy's usual installs
-        yield
-        return
-    with threadpool_limits(limits=n):
-        yield
-
-
 def _span(scene: Scene, base: TransientAnalysis, grid: CompareGrid) -> TransientAnalysis:
     if grid.duration is not None:
         return dataclasses.replace(base, duration=grid.duration, revolutions=None)
@@ -586,7 +572,7 @@ def compare(
             progress(done[0], total)
 
     newmark = dataclasses.replace(span, integrator="newmark")
-    with _blas_threads(g.blas_threads):
+    with blas_threads(g.blas_threads):
         ref_req = dataclasses.replace(newmark, dt=base.dt / g.reference_factor)
         ref, ref_seconds = _timed(scene, "direct", ref_req)
         tick()
