@@ -31,9 +31,10 @@ DENSE_INERTIA_LIMIT = 64
 DENSE_FALLBACK_LIMIT = 4000
 #: ``K`` is numerically singular when its smallest/largest pivot ratio is below this. For
 #: a symmetric positive definite ``K`` every pivot is >= its smallest eigenvalue, so the
-#: ratio is >= 1 / cond(K): only a condition number > 1e13 (uncertifiable anyway) or a
-#: true null space (rigid-body modes, rounding-level pivot ~1e-16) trips it.
-SINGULAR_PIVOT_RATIO = 1e-13
+#: ratio is >= 1 / cond(K): only a condition number > 1e15 (at the limit of double precision)
+#: or a true null space (rigid-body modes, rounding-level pivot ~1e-16) trips it. Fine meshes
+#: (cond ~ n^4) and stiff parts reach 1e13, so the bound sits just above rounding.
+SINGULAR_PIVOT_RATIO = 1e-15
 
 
 def shifted(K: Any, M: Any, sigma: float) -> sp.csc_matrix:

@@ -181,7 +181,10 @@ def problem_info(K: Any, M: Any) -> ProblemInfo:
         finite_size=int(n - np.count_nonzero(massless)),
         lambda_ref=lambda_ref,
         lambda_mean=lambda_mean if lambda_mean > 0 else lambda_ref,
-        zero_tolerance=1e-12 * lambda_ref,
+        # a rigid-body mode's computed eigenvalue is rounding, ~1e-16 lambda_ref; genuine modes
+        # of fine or stiff models reach 1e-13 lambda_ref (a 1e4-DOF frame), so only
+        # eigenvalues at the limit of double precision count as zero
+        zero_tolerance=1e-14 * lambda_ref,
     )
 
 
