@@ -41,6 +41,7 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.exceptions import InputError, NumericalError
+from modalink.solvers.eigen.certificate import relative_residuals
 from modalink.solvers.time._linalg import Factorized, as_positive_float, read_only
 from modalink.solvers.time.interface import (
     FloatArray,
@@ -370,12 +371,9 @@ class ModalSuperposition(TimeIntegrator):
             dev = float(np.max(np.abs(G - np.eye(k))))
             if dev > _ORTHONORMALITY_TOL:
                 raise InputError(f"shapes are not M-orthonormal: max |Phi^T M Phi - I| = {dev!r}")
-            KPhi = np.asarray(system.K @ self._phi)
-            res = KPhi - MPhi * self._omegas**2
-            scale = np.maximum(
-                np.linalg.norm(KPhi, axis=0), self._omegas**2 * np.linalg.norm(MPhi, axis=0)
-            )
-            rel = np.linalg.norm(res, axis=0) / np.where(scale > 0.0, scale, 1.0)
+            # the eigen certificate's measure: relative residual, with the rounding floor that
+            # makes it a normwise backward error for low modes of ill-conditioned models
+            rel = relative_residuals(system.K, system.M, self._omegas**2, self._phi)
             worst = int(np.argmax(rel))
             if rel[worst] > _EIGEN_RESIDUAL_TOL:
                 raise InputError(
