@@ -43,7 +43,7 @@ from modalink.solvers.time import (
     modal_damping_matrix,
     rayleigh_from_ratios,
 )
-from modalink.solvers.time.interface import TimeIntegrator
+from modalink.solvers.time.newmark import NewmarkFamily
 from modalink.solvers.time.varying import (
     ModalBasis,
     StepMatrices,
@@ -51,7 +51,7 @@ from modalink.solvers.time.varying import (
     modal_varying,
 )
 
-__all__ = ["DampingModel", "SimulationResult", "damping_model", "simulate"]
+__all__ = ["DampingModel", "SimulationResult", "damping_model", "integrator_from", "simulate"]
 
 Path = Literal["direct", "modal"]
 
@@ -216,7 +216,8 @@ def _selector(
     return sp.vstack(rows).tocsr(), names
 
 
-def _integrator(req: TransientAnalysis) -> TimeIntegrator:
+def integrator_from(req: TransientAnalysis) -> NewmarkFamily:
+    """The direct-path integrator a ``[analysis.transient]`` request asks for."""
     if req.integrator == "newmark":
         return Newmark(beta=req.beta, gamma=req.gamma)
     if req.integrator == "hht":
@@ -348,7 +349,7 @@ def _fixed(
         if damping.kind == "modal":
             phi, w = _modes(K, M, finite, None)
             C = modal_damping_matrix(M, phi, w, damping.xi)
-        integrator = _integrator(req)
+        integrator = integrator_from(req)
         system = LinearSystem(K=K, M=M, C=C, load=load)
         hist = integrator.solve(system, u0, v0, req.dt, n_steps, outputs=S)
         return hist.t, hist.u, hist.seconds, 0, dict(hist.parameters), {}

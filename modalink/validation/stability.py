@@ -453,16 +453,10 @@ def integrator_for(scene: Scene) -> NewmarkFamily:
 
     Average-acceleration Newmark when the scene has no transient request.
     """
+    from modalink.analyses.transient import integrator_from
+
     req = scene.analysis.transient
-    if req is None:
-        return Newmark()
-    if req.integrator == "newmark":
-        return Newmark(beta=req.beta, gamma=req.gamma)
-    if req.integrator == "hht":
-        return HHT(req.alpha)
-    if req.integrator == "generalized-alpha":
-        return GeneralizedAlpha(req.rho_inf)
-    return CentralDifference()
+    return Newmark() if req is None else integrator_from(req)
 
 
 @dataclass(frozen=True, eq=False)
