@@ -107,6 +107,25 @@ def _selector(outputs: Any, n: int) -> sp.csr_matrix:
     return S
 
 
+def _start(
+    u0: FloatArray,
+    v0: FloatArray,
+    a0: FloatArray,
+    dt: float,
+    n_steps: int,
+    outputs: Any,
+    beta: float,
+    gamma: float,
+) -> tuple[NewmarkConstants, sp.csr_matrix, tuple[FloatArray, ...], FloatArray]:
+    """Check the arguments; return the constants, selector, state and the first output row."""
+    _check(beta, gamma, dt, n_steps)
+    S = _selector(outputs, len(u0))
+    state = tuple(np.array(x, dtype=float) for x in (u0, v0, a0))
+    out = np.empty((n_steps + 1, S.shape[0]))
+    out[0] = S @ state[0]
+    return NewmarkConstants.of(beta, gamma, dt), S, state, out
+
+
 def _finite(u: FloatArray, t: float) -> None:
     if not np.all(np.isfinite(u)):
         raise NumericalError(f"the response became non-finite at t = {t:.6g} s")
@@ -142,12 +161,7 @@ def direct_varying(
     -------
     VaryingHistory
     """
-    _check(beta, gamma, dt, n_steps)
-    c = NewmarkConstants.of(beta, gamma, dt)
-    S = _selector(outputs, len(u0))
-    u, v, a = (np.array(x, dtype=float) for x in (u0, v0, a0))
-    out = np.empty((n_steps + 1, S.shape[0]))
-    out[0] = S @ u
+    c, S, (u, v, a), out = _start(u0, v0, a0, dt, n_steps, outputs, beta, gamma)
     timings = {"matrices": 0.0, "factor": 0.0, "solve": 0.0}
     start = time.perf_counter()
     for step in range(1, n_steps + 1):
@@ -212,12 +226,7 @@ def modal_varying(
     -------
     VaryingHistory
     """
-    _check(beta, gamma, dt, n_steps)
-    c = NewmarkConstants.of(beta, gamma, dt)
-    S = _selector(outputs, len(u0))
-    u, v, a = (np.array(x, dtype=float) for x in (u0, v0, a0))
-    out = np.empty((n_steps + 1, S.shape[0]))
-    out[0] = S @ u
+    c, S, (u, v, a), out = _start(u0, v0, a0, dt, n_steps, outputs, beta, gamma)
     timings = {"matrices": 0.0, "modes": 0.0, "solve": 0.0}
     basis: ModalBasis | None = None
     start = time.perf_counter()
