@@ -6,15 +6,15 @@ run: seconds per position of (a) our subspace iteration warm-started from the pr
 position's modes and (b) ARPACK (shift-invert, cold) on the same configurations, split into the
 eigen-solve and the rest (kinematics, assembly, certificate), plus total iterations.
 
-    python benchmarks/sweep.py [--positions 120] [--modes 10] [--refine 1 64]
+    python benchmarks/sweep.py [--positions 120] [--modes 10] [--dofs 0 1e4]
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -23,22 +23,28 @@ import numpy as np
 import modalink
 from modalink.analyses.sweep import sweep
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import refine_to_dofs  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def refined(scene: modalink.Scene, n: int) -> modalink.Scene:
-    """The scene with every element subdivided into ``n``."""
-    if n == 1:
+def refined(scene: modalink.Scene, dofs: float) -> modalink.Scene:
+    """The scene refined to about ``dofs`` free DOFs, each element in proportion to its length
+    (uniform subdivision would make the 0.01 m axes sub-millimetre elements)."""
+    if dofs <= 0:
         return scene
-    elements = tuple(dataclasses.replace(e, subdivide=n) for e in scene.elements)
-    return dataclasses.replace(scene, elements=elements)
+    return refine_to_dofs(scene, dofs)[0]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--positions", type=int, default=120)
     parser.add_argument("--modes", type=int, default=10)
-    parser.add_argument("--refine", type=int, nargs="+", default=[1, 64])
+    parser.add_argument(
+        "--dofs", type=float, nargs="+", default=[0, 1e4],
+        help="target free DOFs of the refined models (0: the scene as bundled)",
+    )  # fmt: skip
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"numpy {np.__version__}, python {platform.python_version()}")  # fmt: skip
@@ -50,8 +56,8 @@ def main() -> None:
         f"{'iterations':>11} {'eigen ratio to arpack':>22}"
     )
     print(header)
-    for n in args.refine:
-        scene = refined(base, n)
+    for target in args.dofs:
+        scene = refined(base, target)
         dofs = scene.at().matrices(check=False).n
         rows = []
         for label, solver, warm in (("subspace (warm)", "subspace", True),
