@@ -630,9 +630,8 @@ def test_large_grid_certified(backend: Any) -> None:
 def test_certificate_records_the_backend_shift() -> None:
     K, M = chain(60)
     arp = solve_modes(K, M, 3, solver="arpack")
-    # ARPACK default sigma = -1e-6 mean(k_ii) / mean(m_ii) (module notes of eigen.arpack)
-    expected = -1e-6 * K.diagonal().mean() / M.diagonal().mean()
-    assert arp.certificate.shift == pytest.approx(expected, rel=1e-12)
+    # ARPACK default sigma = 0: Lanczos on K^-1 M (module notes of eigen.arpack)
+    assert arp.certificate.shift == 0.0
     assert solve_modes(K, M, 3, solver="subspace").certificate.shift is None
     assert solve_modes(K, M, 3, solver="subspace", shift=-0.5).certificate.shift == -0.5
 

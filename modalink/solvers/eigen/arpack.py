@@ -5,12 +5,12 @@
 over our own SuperLU factorization so scipy does not refactor. The eigenvalues nearest
 ``sigma`` are found; ``M`` may be singular (the infinite eigenvalues map to 0).
 
-Default shift (``shift=None``): ``sigma = -1e-6 mean(k_ii) / mean(m_ii)`` over the massive
-DOFs. The ratio is a typical eigenvalue of the pencil, so ``|sigma|`` is small against the
-spectrum and the transformation ``1 / (lambda - sigma)`` still separates the low modes,
-while ``K - sigma M`` is positive definite (and the factorization safe) even when ``K`` is
-singular; rigid-body modes found that way are reported by the interface as a
-``SingularSystemError`` (pass a negative ``shift`` to get them as modes).
+Default shift (``shift=None``): ``sigma = 0``, i.e. Lanczos on ``K^{-1} M``, which separates
+the lowest modes best. A negative default of ``-1e-6 mean(k_ii) / mean(m_ii)`` was used
+first: on refined models that lies far below the wanted eigenvalues (-8.5e9 against
+lambda_10 = 4.2e6 on a 1e4-DOF linkage) and ARPACK needed ~25x more operator applications.
+A singular ``K`` (rigid-body modes, a mechanism) is refused by the factorization with a
+``SingularSystemError`` that suggests a negative ``shift`` (which then finds them as modes).
 
 The start vector ``v0`` is drawn from ``rng`` (or is the sum of the ``start`` columns) and
 purified, ``v0 <- (K - sigma M)^{-1} M v0``, so it has no component in the null space of
@@ -95,7 +95,7 @@ def _solve(
                 f"backend_options['ncv'] = {ncv} must be > count = {count} and <= the finite "
                 f"spectrum size {nf}"
             )
-    sigma = info.suggested_shift if shift is None else float(shift)
+    sigma = 0.0 if shift is None else float(shift)
     lu = factorize(shifted(K, M, sigma), sigma=sigma, suggested_shift=info.suggested_shift)
     applications = [0]
 
