@@ -1,4 +1,7 @@
-"""Solvers of modalink: certified eigen-solutions and time integration."""
+"""Solvers of modalink: certified eigen-solutions and time integration.
+
+See :mod:`modalink.solvers.eigen` and :mod:`modalink.solvers.time`.
+"""
 
 from modalink.solvers.eigen import Certificate as Certificate
 from modalink.solvers.eigen import Modes as Modes
