@@ -27,7 +27,8 @@ def check_report(folder: Path, expected: set[str]) -> str:
         path = folder / name
         assert path.exists(), name
         assert path.stat().st_size > 1000, name
-        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        head = path.read_bytes()[:8]
+        assert head == b"\x89PNG\r\n\x1a\n" or head[:6] == b"GIF89a", name
     assert not list(folder.glob(".*.tmp"))
     return page
 
@@ -54,8 +55,7 @@ def test_only_requested_stages_run(tmp_path, capsys):
     assert main(["run", str(FRAME), "-o", str(tmp_path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["stages"] == ["check", "modes"]
-    page = (tmp_path / "report.html").read_text()
-    assert set(re.findall(r'<h2 id="([a-z]+)"', page)) == {"model", "modes"}
+    check_report(tmp_path, {"model", "modes"})  # the animated mode 1 is its one image
 
 
 @pytest.mark.slow

@@ -98,10 +98,18 @@ def _model(scene: Scene, result: RunResult) -> str:
     )
 
 
-def _modes(result: RunResult) -> str:
+def _modes(result: RunResult, files: dict[str, Path]) -> str:
     m = result.modes
     if m is None:
         return ""
+    extra = ""
+    if "mode_gif" in files:
+        extra += _img(files["mode_gif"].name, "mode 1, animated")
+    if "modes_vtu" in files:
+        extra += (
+            f"<p>Mode shapes for ParaView: <code>{_e(files['modes_vtu'].name)}</code> (point "
+            "data <code>mode_k_displacement</code>; use <em>Warp By Vector</em>).</p>"
+        )
     c = m.modes.certificate
     rows = [
         [k + 1, f"{f:.6f}", f"{r:.2e}"]
@@ -114,7 +122,7 @@ def _modes(result: RunResult) -> str:
         + f"<p>Certificate ({_e(m.modes.solver)}): max relative residual "
         f"{c.max_relative_residual:.2e}, M-orthogonality {c.max_orthogonality_error:.2e}, "
         f"Sturm count {c.sturm_count} ({'ok' if c.sturm_ok else 'MISMATCH'}), "
-        f"{c.iterations} iterations.</p>"
+        f"{c.iterations} iterations.</p>" + extra
     )
 
 
@@ -221,6 +229,16 @@ def _stability(result: RunResult, files: dict[str, Path]) -> str:
 def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Path]:
     """Write every figure and table of ``result`` and ``report.html`` into ``out_dir``."""
     files: dict[str, Path] = {}
+    if result.modes is not None:
+        from modalink.exceptions import BackendMissingError
+        from modalink.reports.export import write_mode_gif, write_modes_vtk
+
+        mesh = scene.at(result.modes.theta).mesh
+        files["mode_gif"] = write_mode_gif(result.modes, mesh, 1, out_dir / "mode1.gif")
+        try:
+            files["modes_vtu"] = write_modes_vtk(result.modes, mesh, out_dir / "modes.vtu")
+        except BackendMissingError:
+            pass  # meshio (the export extra) not installed: no VTK file
     if result.sweep is not None:
         for k, p in write_sweep(result.sweep, out_dir, title=scene.title).items():
             files[f"sweep_{k}"] = p
@@ -249,7 +267,7 @@ def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Pa
             f"<h1>{_e(scene.title or scene.file)}</h1>",
             f"<p>Scene <code>{_e(scene.file)}</code>, analysed by modalink.</p>",
             _model(scene, result),
-            _modes(result),
+            _modes(result, files),
             _sweep(result, files),
             _transient(result, files),
             _compare(result, files),
