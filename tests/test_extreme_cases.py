@@ -276,7 +276,8 @@ def test_near_rigid_axes_eigen_is_certified_or_refused_clearly(paper):
         assert modes.certificate.sturm_ok
         assert np.all(np.isfinite(modes.frequencies_hz))
         return
-    assert "singular" in message
+    # refused with a message that names ill-conditioning, not only rigid-body modes
+    assert "too ill-conditioned" in message
 
 
 @pytest.mark.xfail(
@@ -288,7 +289,7 @@ def test_near_rigid_axes_eigen_is_certified_or_refused_clearly(paper):
         "singular (zero test |lambda| <= 1e-14 max(k_ii/m_ii) in solvers/eigen/interface.py; "
         "pivot ratio < 1e-15 in solvers/eigen/_linalg.py). K is positive definite (the cluster "
         "check of modalink.assembly.singular passes) and the direct transient runs; the refusal "
-        "message should say 'too ill-conditioned' rather than 'rigid-body modes'"
+        "message names the ill-conditioning (test above)"
     ),
 )
 def test_near_rigid_axes_modes_are_certified(paper):

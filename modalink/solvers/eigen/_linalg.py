@@ -97,8 +97,8 @@ def factorize(A: sp.csc_matrix, *, sigma: float, suggested_shift: float) -> Any:
         ratio = float(d.min() / d.max()) if d.size and d.max() > 0 else 0.0
         if ratio < SINGULAR_PIVOT_RATIO:
             raise SingularSystemError(
-                f"K is numerically singular (smallest/largest pivot {ratio:.2e} < "
-                f"{SINGULAR_PIVOT_RATIO:g}): {k_singular}"
+                f"K is numerically singular or too ill-conditioned for double precision "
+                f"(smallest/largest pivot {ratio:.2e} < {SINGULAR_PIVOT_RATIO:g}): {k_singular}"
             )
     return lu
 

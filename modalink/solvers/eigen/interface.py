@@ -502,9 +502,11 @@ def solve_modes(
         if zero.any():
             k = int(np.count_nonzero(zero))
             raise SingularSystemError(
-                f"K is singular: {k} eigenvalue(s) with |lambda| <= {info.zero_tolerance:.3e} "
-                "(rigid-body modes or a mechanism); to compute them as modes pass a "
-                f"negative shift, e.g. shift={info.suggested_shift:.3e}, or add supports",
+                f"K is singular or too ill-conditioned for double precision: {k} "
+                f"eigenvalue(s) with |lambda| <= {info.zero_tolerance:.3e} = 1e-14 max(k_ii/m_ii) "
+                "(rigid-body modes, a mechanism, or stiffness contrasts/element sizes beyond "
+                "what can be resolved); to compute rigid-body modes pass a negative shift, e.g. "
+                f"shift={info.suggested_shift:.3e}, or add supports, or soften the stiffest parts",
                 null_vectors=np.array(modes.shapes[:, zero]),
             )
     cert = modes.certificate
