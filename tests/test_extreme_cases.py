@@ -250,10 +250,10 @@ def stiffen_axes(scene, factor, damping=None):
 def test_stiff_axes_modes_certified_and_converging(paper):
     # E x 1e2 and x 1e4 on the 0.01 m axes: certified, and the low frequencies converge to the
     # rigid-axis limit from below (stiffening raises every frequency; Rayleigh's principle)
-    base = solve_modes(*_km(paper), 6, solver="subspace")
+    base = solve_modes(*_km(paper.at()), 6, solver="subspace")
     previous = np.asarray(base.frequencies_hz)
     for factor in (1e2, 1e4):
-        modes = solve_modes(*_km(stiffen_axes(paper, factor)), 6, solver="subspace")
+        modes = solve_modes(*_km(stiffen_axes(paper, factor).at()), 6, solver="subspace")
         assert modes.certificate.sturm_ok
         f = np.asarray(modes.frequencies_hz)
         assert np.all(f >= previous * (1 - 1e-9))
@@ -261,13 +261,14 @@ def test_stiff_axes_modes_certified_and_converging(paper):
     assert previous[0] == pytest.approx(33.913, abs=2e-3)  # the x1e4 value, converged
 
 
-def _km(scene):
-    mats = scene.at().matrices()
+def _km(config):
+    """K and M of a configuration (``scene.at(theta)``)."""
+    mats = config.matrices()
     return mats.K, mats.M
 
 
 def test_near_rigid_axes_eigen_is_certified_or_refused_clearly(paper):
-    K, M = _km(stiffen_axes(paper, 1e8))
+    K, M = _km(stiffen_axes(paper, 1e8).at())
     try:
         modes = solve_modes(K, M, 6, solver="subspace")
     except SingularSystemError as exc:  # the current behaviour (see the xfail below)
@@ -293,7 +294,7 @@ def test_near_rigid_axes_eigen_is_certified_or_refused_clearly(paper):
     ),
 )
 def test_near_rigid_axes_modes_are_certified(paper):
-    K, M = _km(stiffen_axes(paper, 1e8))
+    K, M = _km(stiffen_axes(paper, 1e8).at())
     modes = solve_modes(K, M, 6, solver="subspace")
     assert modes.certificate.sturm_ok
     assert modes.frequencies_hz[0] == pytest.approx(33.913, abs=0.01)
@@ -351,15 +352,10 @@ def test_ground_pivots_are_pinned_in_the_elastic_model(triple_rocker):
     # same model as with an explicit support at node 4 results.
     scene, toggle = triple_rocker
     theta = toggle - math.radians(1.0)
-    plain = solve_modes(*_config_km(scene.at(theta)), 3, solver="dense")
+    plain = solve_modes(*_km(scene.at(theta)), 3, solver="dense")
     pinned = dataclasses.replace(scene, supports=(Support(node=4, fixed=_ALL),))
-    explicit = solve_modes(*_config_km(pinned.at(theta)), 3, solver="dense")
+    explicit = solve_modes(*_km(pinned.at(theta)), 3, solver="dense")
     np.testing.assert_allclose(plain.eigenvalues, explicit.eigenvalues, rtol=1e-12)
-
-
-def _config_km(config):
-    mats = config.matrices()
-    return mats.K, mats.M
 
 
 def test_modes_near_the_toggle(triple_rocker):
