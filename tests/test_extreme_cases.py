@@ -87,7 +87,8 @@ def test_paper_scene_central_difference_refused_quoting_both_numbers(paper):
     dt_cr = 2.0 / system.highest_frequency  # Omega_cr = 2 (Hughes §9.1)
     assert f"dt = {PAPER_DT!r} s" in msg
     assert f"dt_cr = {dt_cr!r} s" in msg
-    # the scene-level request is refused too (moving mechanisms integrate with Newmark only)
+    # the scene-level request is refused too (moving mechanisms integrate with the
+    # unconditionally stable Newmark family only: newmark, hht, generalized-alpha)
     req = with_transient(paper, integrator="central-difference", revolutions=0.05)
     with pytest.raises(InputError, match="central-difference"):
         simulate(paper, "direct", request=req)

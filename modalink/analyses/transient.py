@@ -294,7 +294,7 @@ def simulate(
             hist_t, hist_u, seconds, modes_used, params, timings = _moving(
                 scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind
             )
-            integrator = "newmark"
+            integrator = req.integrator  # both paths of a mechanism use the chosen method
     series = {}
     for k, name in enumerate(names):
         col = np.array(hist_u[:, k], dtype=float)
@@ -384,11 +384,15 @@ def _moving(
 ) -> tuple[Any, Any, float, int, dict[str, Any], dict[str, float]]:
     from modalink.kinematics import MechanismSolver
 
-    if req.integrator != "newmark":
+    if req.integrator == "central-difference":
         raise InputError(
-            f"{scene.file}: analysis.transient.integrator: {req.integrator!r} is not available "
-            "for a moving mechanism yet; use 'newmark'"
+            f"{scene.file}: analysis.transient.integrator: {req.integrator!r} is explicit and "
+            "only conditionally stable, which the moving-mechanism stepper does not support; "
+            "use 'newmark', 'hht' or 'generalized-alpha'"
         )
+    integrator = integrator_from(req)
+    beta, gamma = integrator.beta, integrator.gamma
+    alpha_m, alpha_f = integrator.alpha_m, integrator.alpha_f
     kin = MechanismSolver(scene)
     previous: list[Any] = [config0.kinematic_state]
     finite = mats0.n - mats0.massless_dofs
@@ -413,9 +417,12 @@ def _moving(
     v0 = np.zeros(mats0.n)
     C0 = damping.matrix(mats0.K, mats0.M)
     a0 = initial_acceleration(LinearSystem(K=mats0.K, M=mats0.M, C=C0, load=lambda t: R0), u0, v0)
-    params = {"beta": req.beta, "gamma": req.gamma}
+    params = dict(integrator.parameters())
     if path == "direct":
-        hist = direct_varying(system_at, u0, v0, a0, req.dt, n_steps, S, req.beta, req.gamma)
+        hist = direct_varying(
+            system_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
+            alpha_m=alpha_m, alpha_f=alpha_f, r0=R0,
+        )  # fmt: skip
         modes_used = 0
     else:
         if req.modal.integration != "newmark":
@@ -429,8 +436,9 @@ def _moving(
             return ModalBasis(shapes=phi, omegas=w, xi=damping.ratios(w))
 
         hist = modal_varying(
-            system_at, modes_at, u0, v0, a0, req.dt, n_steps, S, req.beta, req.gamma,
+            system_at, modes_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
             static_correction=req.modal.static_correction,
+            alpha_m=alpha_m, alpha_f=alpha_f, r0=R0,
         )  # fmt: skip
         modes_used = hist.modes_used
     timings = dict(hist.timings)

@@ -1,17 +1,27 @@
-"""Newmark time stepping with matrices that change every step (the moving linkage, KED).
+"""Generalized-alpha time stepping with matrices that change every step (the moving linkage, KED).
 
-At each step ``t -> t + dt`` the equations are those of the configuration at ``t + dt``:
+At each step ``t -> t + dt`` the equations are balanced at the generalized midpoint with the
+matrices of the **new** configuration (the one at ``t + dt``, index 1; index 0 is ``t``)::
 
-    M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁,
+    M₁ [(1 − αm) Ü₁ + αm Ü₀] + C₁ [(1 − αf) U̇₁ + αf U̇₀] + K₁ [(1 − αf) U₁ + αf U₀]
+        = (1 − αf) R₁ + αf R₀,
 
-advanced with Bathe's Newmark constants (the paper's form, NOTES §1). The **direct** path
-factors ``K̂ = K₁ + a0 M₁ + a1 C₁`` every step. The **modal** path takes the modes ``Φ₁`` of the
-new configuration (M₁-orthonormal), projects the state onto them (``x = Φ₁ᵀ M₁ U``), advances
-the decoupled modal equations with the same constants, and returns ``U₁ = Φ₁ x₁`` — plus, with
-the static correction, the quasi-static response of the truncated modes
-``K₁⁻¹ R₁ − Φ₁ Ω⁻² Φ₁ᵀ R₁`` (mode-acceleration method). With every mode, a nonsingular M and
-damping that the modes diagonalise (Rayleigh or modal), both paths solve the same discrete
-equations, so they agree to round-off.
+with Newmark's kinematic relations in Bathe's form (constants ``a0 .. a7``, the paper's form,
+NOTES §1) and ``R₀`` the load of the previous step. This is the recurrence of
+:class:`~modalink.solvers.time.newmark.NewmarkFamily` (same sign convention: Newmark is
+``αm = αf = 0``, where it is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is ``αm = 0,
+αf = −α``; Chung–Hulbert's generalized-α has both) with ``K, M, C`` taken at ``t + dt``; with
+constant matrices it *is* the fixed-structure method. Only the unconditionally stable
+parameters (``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are accepted.
+
+The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step.
+The **modal** path takes the modes ``Φ₁`` of the new configuration (M₁-orthonormal), projects the
+state onto them (``x = Φ₁ᵀ M₁ U``) and the previous load as ``Φ₁ᵀ R₀``, advances the decoupled
+modal equations with the same balance, and returns ``U₁ = Φ₁ x₁`` — plus, with the static
+correction, the quasi-static response of the truncated modes ``K₁⁻¹ R₁ − Φ₁ Ω⁻² Φ₁ᵀ R₁``
+(mode-acceleration method). With every mode, a nonsingular M and damping that the modes
+diagonalise (Rayleigh or modal), both paths solve the same discrete equations, so they agree
+to round-off.
 
 Nothing here knows about scenes: the caller provides the matrices at each time.
 """
@@ -86,7 +96,13 @@ class VaryingHistory:
     modes_used: int = 0
 
 
-def _check(beta: float, gamma: float, dt: float, n_steps: int) -> None:
+#: slack of the comparisons of the generalized-alpha stability conditions
+_EPS = 1e-12
+
+
+def _check(
+    beta: float, gamma: float, alpha_m: float, alpha_f: float, dt: float, n_steps: int
+) -> None:
     if not (np.isfinite(dt) and dt > 0.0):
         raise InputError(f"dt must be a finite number > 0, got {dt!r}")
     if n_steps < 1:
@@ -98,6 +114,16 @@ def _check(beta: float, gamma: float, dt: float, n_steps: int) -> None:
             f"beta = {beta!r} < gamma/2 is only conditionally stable; the moving-linkage "
             "stepper accepts unconditionally stable Newmark parameters (2 beta >= gamma)"
         )
+    if not (np.isfinite(alpha_m) and np.isfinite(alpha_f)):
+        raise InputError(
+            f"alpha_m and alpha_f must be finite, got alpha_m = {alpha_m!r}, alpha_f = {alpha_f!r}"
+        )
+    if not (alpha_m <= alpha_f + _EPS and alpha_f <= 0.5 + _EPS):
+        raise InputError(
+            f"alpha_m = {alpha_m!r}, alpha_f = {alpha_f!r}: the moving-linkage stepper accepts "
+            "the unconditionally stable generalized-alpha parameters alpha_m <= alpha_f <= 1/2 "
+            "(Chung & Hulbert 1993)"
+        )
 
 
 def _selector(outputs: Any, n: int) -> sp.csr_matrix:
@@ -105,6 +131,25 @@ def _selector(outputs: Any, n: int) -> sp.csr_matrix:
     if S.shape[1] != n:
         raise InputError(f"the output selector has {S.shape[1]} columns, the system {n} DOFs")
     return S
+
+
+@dataclass(frozen=True)
+class _Scheme:
+    """Constants of one run: Bathe's ``a0 .. a7``, the alphas and the effective weights."""
+
+    c: NewmarkConstants
+    alpha_m: float
+    alpha_f: float
+    wk: float
+    wm: float
+    wc: float
+
+    @classmethod
+    def of(cls, beta: float, gamma: float, alpha_m: float, alpha_f: float, dt: float) -> _Scheme:
+        c = NewmarkConstants.of(beta, gamma, dt)
+        am, af = float(alpha_m), float(alpha_f)
+        # as NewmarkFamily.effective_weights; exactly (1, a0, a1) for Newmark
+        return cls(c, am, af, 1.0 - af, (1.0 - am) * c.a0, (1.0 - af) * c.a1)
 
 
 def _start(
@@ -116,14 +161,27 @@ def _start(
     outputs: Any,
     beta: float,
     gamma: float,
-) -> tuple[NewmarkConstants, sp.csr_matrix, tuple[FloatArray, ...], FloatArray]:
-    """Check the arguments; return the constants, selector, state and the first output row."""
-    _check(beta, gamma, dt, n_steps)
+    alpha_m: float,
+    alpha_f: float,
+) -> tuple[_Scheme, sp.csr_matrix, tuple[FloatArray, ...], FloatArray]:
+    """Check the arguments; return the scheme, selector, state and the first output row."""
+    _check(beta, gamma, alpha_m, alpha_f, dt, n_steps)
     S = _selector(outputs, len(u0))
     state = tuple(np.array(x, dtype=float) for x in (u0, v0, a0))
     out = np.empty((n_steps + 1, S.shape[0]))
     out[0] = S @ state[0]
-    return NewmarkConstants.of(beta, gamma, dt), S, state, out
+    return _Scheme.of(beta, gamma, alpha_m, alpha_f, dt), S, state, out
+
+
+def _first_load(
+    system_at: Callable[[float], StepMatrices], r0: FloatArray | None, alpha_f: float
+) -> FloatArray | None:
+    """The load at ``t = 0`` when the balance needs it (``alpha_f != 0``), else ``None``."""
+    if not alpha_f:
+        return None
+    if r0 is not None:
+        return np.array(r0, dtype=float)
+    return np.asarray(system_at(0.0).R, dtype=float)
 
 
 def _finite(u: FloatArray, t: float) -> None:
@@ -141,8 +199,18 @@ def direct_varying(
     outputs: Any,
     beta: float = 0.25,
     gamma: float = 0.5,
+    alpha_m: float = 0.0,
+    alpha_f: float = 0.0,
+    r0: FloatArray | None = None,
 ) -> VaryingHistory:
-    """Direct Newmark over time-varying matrices (K̂ refactored every step).
+    """Direct generalized-alpha over time-varying matrices (K̂ refactored every step).
+
+    Each step solves the balance at the generalized midpoint with the matrices of the new
+    configuration (module docstring), ``K̂ U₁ = R̂`` with
+    ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` and
+    ``R̂ = (1 − αf) R₁ + αf R₀ + M₁ [(1 − αm)(a0 U₀ + a2 U̇₀ + a3 Ü₀) − αm Ü₀]
+    + C₁ [(1 − αf)(a1 U₀ + a4 U̇₀ + a5 Ü₀) − αf U̇₀] − αf K₁ U₀``. With constant matrices
+    this is :class:`~modalink.solvers.time.newmark.NewmarkFamily`'s recurrence.
 
     Parameters
     ----------
@@ -155,31 +223,56 @@ def direct_varying(
     outputs
         ``(k, n)`` selector of the stored outputs.
     beta, gamma
-        Newmark parameters (the paper's α and δ).
+        Newmark parameters (the paper's α and δ); ``2 beta >= gamma >= 1/2``.
+    alpha_m, alpha_f
+        Generalized-alpha weights, as in :class:`~modalink.solvers.time.newmark.NewmarkFamily`
+        (0 and 0: Newmark; HHT: ``0, -alpha``); ``alpha_m <= alpha_f <= 1/2``.
+    r0
+        Load at ``t = 0``, used when ``alpha_f != 0`` (default: ``system_at(0.0).R``).
 
     Returns
     -------
     VaryingHistory
+
+    Raises
+    ------
+    InputError
+        Invalid ``dt`` or ``n_steps``, or parameters that are not unconditionally stable.
+    NumericalError
+        The response became non-finite.
     """
-    c, S, (u, v, a), out = _start(u0, v0, a0, dt, n_steps, outputs, beta, gamma)
+    sc, S, (u, v, a), out = _start(u0, v0, a0, dt, n_steps, outputs, beta, gamma, alpha_m, alpha_f)
+    c, am, af = sc.c, sc.alpha_m, sc.alpha_f
     timings = {"matrices": 0.0, "factor": 0.0, "solve": 0.0}
     start = time.perf_counter()
+    r_prev = _first_load(system_at, r0, af)
     for step in range(1, n_steps + 1):
         t = step * dt
         t0 = time.perf_counter()
         m = system_at(t)
         t1 = time.perf_counter()
-        k_hat = m.K + c.a0 * m.M
-        r_hat = m.R + m.M @ (c.a0 * u + c.a2 * v + c.a3 * a)
+        k_hat = (sc.wk * m.K if af else m.K) + sc.wm * m.M
+        r = m.R if r_prev is None else (1.0 - af) * m.R + af * r_prev
+        wm = c.a0 * u + c.a2 * v + c.a3 * a
+        if am:
+            wm = (1.0 - am) * wm - am * a
+        r_hat = r + m.M @ wm
         if m.C is not None:
-            k_hat = k_hat + c.a1 * m.C
-            r_hat = r_hat + m.C @ (c.a1 * u + c.a4 * v + c.a5 * a)
+            k_hat = k_hat + sc.wc * m.C
+            wc = c.a1 * u + c.a4 * v + c.a5 * a
+            if af:
+                wc = (1.0 - af) * wc - af * v
+            r_hat = r_hat + m.C @ wc
+        if af:
+            r_hat = r_hat - af * (m.K @ u)
         lu = spla.splu(sp.csc_matrix(k_hat), permc_spec="MMD_AT_PLUS_A")
         t2 = time.perf_counter()
         u_new = lu.solve(r_hat)
         a_new = c.a0 * (u_new - u) - c.a2 * v - c.a3 * a
         v = v + c.a6 * a + c.a7 * a_new
         u, a = u_new, a_new
+        if r_prev is not None:
+            r_prev = m.R
         _finite(u, t)
         out[step] = S @ u
         t3 = time.perf_counter()
@@ -206,8 +299,17 @@ def modal_varying(
     beta: float = 0.25,
     gamma: float = 0.5,
     static_correction: bool = False,
+    alpha_m: float = 0.0,
+    alpha_f: float = 0.0,
+    r0: FloatArray | None = None,
 ) -> VaryingHistory:
     """Modal superposition over time-varying matrices, the basis following the configuration.
+
+    Each step projects the state ``(U₀, U̇₀, Ü₀)`` on the modes ``Φ₁`` of the new
+    configuration (``x = Φ₁ᵀ M₁ U``) and the loads as ``Φ₁ᵀ R₁``, ``Φ₁ᵀ R₀``, then solves
+    the balance of :func:`direct_varying` per mode:
+    ``(1 − αm) ẍ₁ + αm ẍ₀ + 2ξω [(1 − αf) ẋ₁ + αf ẋ₀] + ω² [(1 − αf) x₁ + αf x₀]
+    = Φ₁ᵀ [(1 − αf) R₁ + αf R₀]``.
 
     Parameters
     ----------
@@ -219,17 +321,28 @@ def modal_varying(
     u0, v0, a0, dt, n_steps, outputs, beta, gamma
         As in :func:`direct_varying`.
     static_correction
-        Add the quasi-static response of the truncated modes (needs one factorization of K
-        per step).
+        Add the quasi-static response of the truncated modes under ``R₁`` (needs one
+        factorization of K per step).
+    alpha_m, alpha_f, r0
+        As in :func:`direct_varying`.
 
     Returns
     -------
     VaryingHistory
+
+    Raises
+    ------
+    InputError
+        Invalid ``dt`` or ``n_steps``, or parameters that are not unconditionally stable.
+    NumericalError
+        The response became non-finite.
     """
-    c, S, (u, v, a), out = _start(u0, v0, a0, dt, n_steps, outputs, beta, gamma)
+    sc, S, (u, v, a), out = _start(u0, v0, a0, dt, n_steps, outputs, beta, gamma, alpha_m, alpha_f)
+    c, am, af = sc.c, sc.alpha_m, sc.alpha_f
     timings = {"matrices": 0.0, "modes": 0.0, "solve": 0.0}
     basis: ModalBasis | None = None
     start = time.perf_counter()
+    r_prev = _first_load(system_at, r0, af)
     k = 0
     for step in range(1, n_steps + 1):
         t = step * dt
@@ -246,10 +359,18 @@ def modal_varying(
         xdd = phi.T @ (m.M @ a)
         f = phi.T @ m.R
         two_xi_w = 2.0 * z * w
-        k_hat = w**2 + c.a0 + c.a1 * two_xi_w
-        r_hat = (
-            f + (c.a0 * x + c.a2 * xd + c.a3 * xdd) + two_xi_w * (c.a1 * x + c.a4 * xd + c.a5 * xdd)
-        )
+        w2 = w**2
+        k_hat = (sc.wk * w2 if af else w2) + sc.wm + sc.wc * two_xi_w
+        fr = f if r_prev is None else (1.0 - af) * f + af * (phi.T @ r_prev)
+        mx = c.a0 * x + c.a2 * xd + c.a3 * xdd
+        if am:
+            mx = (1.0 - am) * mx - am * xdd
+        cx = c.a1 * x + c.a4 * xd + c.a5 * xdd
+        if af:
+            cx = (1.0 - af) * cx - af * xd
+        r_hat = fr + mx + two_xi_w * cx
+        if af:
+            r_hat = r_hat - af * (w2 * x)
         x_new = r_hat / k_hat
         xdd_new = c.a0 * (x_new - x) - c.a2 * xd - c.a3 * xdd
         xd_new = xd + c.a6 * xdd + c.a7 * xdd_new
@@ -259,6 +380,8 @@ def modal_varying(
         if static_correction:
             lu = spla.splu(sp.csc_matrix(m.K), permc_spec="MMD_AT_PLUS_A")
             u = u + lu.solve(m.R) - phi @ (f / w**2)
+        if r_prev is not None:
+            r_prev = m.R
         _finite(u, t)
         out[step] = S @ u
         t3 = time.perf_counter()
