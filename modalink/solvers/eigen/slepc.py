@@ -8,8 +8,42 @@
 * ``{"method": "subspace"}``: SLEPc's own subspace iteration (EPS type ``subspace``) with
   the same spectral transformation.
 
-The default ``sigma`` (``shift=None``) is that of the ARPACK backend, ``-1e-6 mean(k_ii) /
-mean(m_ii)``: see :mod:`modalink.solvers.eigen.arpack`.
+Default shift (``shift=None``): ``sigma = 0``, as for ARPACK (see
+:mod:`modalink.solvers.eigen.arpack`): the former default ``-1e-6 mean(k_ii) / mean(m_ii)``
+lies far below the wanted eigenvalues of refined models, near or above the lowest ones on
+fine meshes, and Krylov-Schur then needs many more iterations or converges to other modes.
+A singular ``K`` (rigid-body modes, a mechanism) is refused with a
+:class:`~modalink.exceptions.SingularSystemError` suggesting a negative ``shift``
+(``info.suggested_shift``, which then finds them as modes), by the same tests as ARPACK's
+:func:`~modalink.solvers.eigen._linalg.factorize`, applied to PETSc's own pivots:
+
+* an exactly zero pivot: PETSc's factorization raises ``PETSC_ERR_MAT_LU_ZRPVT`` (the ST's
+  KSP errors on failure) and it is translated. PETSc's zero-pivot test is *absolute*,
+  ``|pivot| <= zeropivot`` with default ``100 eps = 2.2e-14`` whatever the scale of ``K``:
+  a rounding-level pivot of a steel beam (``k_ii`` up to 1e9-1e10, pivot ~1e-12) passes it
+  and the rigid-body modes come back as eigenvalues ~1e-7, while a model in small units
+  would have genuine pivots refused. So for ``sigma = 0`` the tolerance is set to 0
+  (``st_pc_factor_zeropivot``, only exact zeros) with no pivot shift
+  (``st_pc_factor_shift_type none``), and
+* after the factorization (``EPSSetUp``, before any iteration) the pivots (the diagonal of
+  PETSc's factor, ``MatGetDiagonal``) are checked for the smallest/largest ratio
+  ``< SINGULAR_PIVOT_RATIO`` (or non-finite): the scale-free test of ARPACK, at the cost of
+  one pass over ``n`` numbers. The pivots differ from SuperLU's only through the ordering
+  (PETSc's ``nd`` against SuperLU's minimum degree): for beam models with a null space the
+  ratio is ~1e-20 either way and for supported ones the two agree within a factor 2, so
+  only a ``K`` within a factor ~2 of the bound is judged differently. Where SuperLU's
+  cancellation is exact and PETSc's is not (a long chain of identical springs: SuperLU pivot
+  exactly 0, PETSc's ``nd`` ratio up to ~1e-12 at 4e4 DOFs) the backend does not refuse;
+  with ``shift=None`` the interface's zero-eigenvalue check still does.
+
+For ``sigma != 0`` PETSc's defaults stay (a pivot ``<= 2.2e-14`` is reported as "sigma is an
+eigenvalue"); ARPACK has no pivot-ratio test there either.
+
+With ``sigma = 0`` the transformed spectrum ``1 / lambda`` spreads as ``lambda_count /
+lambda_1``. For a nearly singular ``K`` that passes the test (e.g. a free beam held by
+springs of 1e-10 of its stiffness: pivot ratio ~1e-10, ``lambda_8 / lambda_1`` ~1e7) the LU
+path returns the upper modes with relative residuals ~1e-7, which the certificate rejects;
+``factorization="cholesky"`` (residuals ~1e-11 there) or a negative ``shift`` avoids it.
 
 petsc4py / slepc4py are imported inside :func:`_solve` (a missing extra raises
 :class:`~modalink.exceptions.BackendMissingError`), initialized with an empty argument list
@@ -23,6 +57,7 @@ import uuid
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from modalink.exceptions import (
     BackendMissingError,
@@ -31,6 +66,7 @@ from modalink.exceptions import (
     SingularSystemError,
 )
 from modalink.solvers.eigen import dense
+from modalink.solvers.eigen._linalg import SINGULAR_PIVOT_RATIO
 from modalink.solvers.eigen._types import FloatArray, ProblemInfo, RawSolution
 
 __all__ = ["METHODS", "OPTIONS", "available"]
@@ -40,6 +76,83 @@ OPTIONS: frozenset[str] = frozenset({"method", "ncv", "factorization"})
 #: SLEPc EPS types selectable with ``backend_options["method"]``.
 METHODS: tuple[str, ...] = ("krylovschur", "subspace")
 _FACTORIZATIONS: tuple[str, ...] = ("lu", "cholesky")
+#: ``PETSC_ERR_MAT_LU_ZRPVT``: the error code of a zero pivot in a PETSc factorization.
+_ZERO_PIVOT_ERROR = 71
+
+
+def _k_singular(suggested_shift: float) -> str:
+    """What to do about a singular ``K`` (the wording of ARPACK's ``factorize``)."""
+    return (
+        "the structure has rigid-body modes or is a mechanism; to compute the rigid-body "
+        f"modes pass a negative shift, e.g. shift={suggested_shift:.3e}, or add supports"
+    )
+
+
+def _petsc_error(PETSc: Any, exc: BaseException) -> Any:
+    """The ``PETSc.Error`` behind ``exc``, or None.
+
+    slepc4py 3.26 can surface an error raised inside ``EPSSetUp`` (e.g. the zero pivot) as
+    ``SystemError: ... returned a result with an exception set`` whose cause is the
+    ``PETSc.Error``; follow the chain.
+    """
+    seen: set[int] = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, PETSc.Error):
+            return cur
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return None
+
+
+def _factor_failure(
+    PETSc: Any, exc: BaseException, sigma: float, info: ProblemInfo
+) -> SingularSystemError | None:
+    """The SingularSystemError for a failed ``K - sigma M`` factorization, or None."""
+    err = _petsc_error(PETSc, exc)
+    if err is None:
+        return None
+    ierr = getattr(err, "ierr", None)
+    if ierr == _ZERO_PIVOT_ERROR:
+        if sigma == 0.0:
+            return SingularSystemError(
+                f"K is singular (the factorization found a zero pivot): "
+                f"{_k_singular(info.suggested_shift)}"
+            )
+        return SingularSystemError(
+            f"K - sigma M is singular at shift sigma={sigma!r} (sigma is an eigenvalue); "
+            "move the shift slightly"
+        )
+    return SingularSystemError(
+        f"SLEPc failed factoring K - sigma M at sigma = {sigma:.3e} "
+        f"(PETSc error {ierr}); move the shift or check the supports"
+    )
+
+
+def _check_pivots(pivots: FloatArray, info: ProblemInfo) -> None:
+    """ARPACK's pivot-ratio test (``sigma = 0``) on the pivots of PETSc's factor of ``K``.
+
+    Raises
+    ------
+    SingularSystemError
+        Smallest/largest ``|pivot|`` below ``SINGULAR_PIVOT_RATIO``, or a non-finite pivot.
+    """
+    d = np.abs(np.asarray(pivots, dtype=float))
+    if d.size == 0:
+        return
+    if not np.all(np.isfinite(d)):
+        raise SingularSystemError(
+            f"K is singular (the factorization has a non-finite pivot): "
+            f"{_k_singular(info.suggested_shift)}"
+        )
+    top = float(d.max())
+    ratio = float(d.min() / top) if top > 0.0 else 0.0
+    if ratio < SINGULAR_PIVOT_RATIO:
+        raise SingularSystemError(
+            f"K is numerically singular or too ill-conditioned for double precision "
+            f"(smallest/largest pivot {ratio:.2e} < {SINGULAR_PIVOT_RATIO:g}): "
+            f"{_k_singular(info.suggested_shift)}"
+        )
 
 
 def available() -> bool:
@@ -66,6 +179,30 @@ def _import() -> tuple[Any, Any]:
     from slepc4py import SLEPc
 
     return PETSc, SLEPc
+
+
+def _with_diagonal(A: Any) -> sp.csr_matrix:
+    """``A`` (CSR) with every diagonal entry stored, explicit zeros where it had none.
+
+    PETSc's factorizations need the diagonal in the nonzero structure: without it a DOF with
+    no stiffness at all fails with "Matrix is missing diagonal entries" (an error of the
+    wrong kind) instead of the zero pivot that it is.
+    """
+    A = sp.csr_matrix(A)
+    n = A.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(A.indptr))
+    if np.count_nonzero(A.indices == rows) == n:
+        return A
+    coo = sp.coo_matrix(
+        (
+            np.r_[A.data, np.zeros(n)],
+            (np.r_[rows, np.arange(n)], np.r_[A.indices, np.arange(n)]),
+        ),
+        shape=A.shape,
+    )
+    out = coo.tocsr()  # sums the duplicates, keeps the explicit zeros
+    out.sort_indices()
+    return out
 
 
 def _aij(PETSc: Any, A: Any) -> Any:
@@ -132,7 +269,8 @@ def _solve(
     ConvergenceError
         Fewer than ``count`` pairs converged; ``partial`` holds the converged ones.
     SingularSystemError
-        The factorization of ``K - sigma M`` failed (zero pivot).
+        The factorization of ``K - sigma M`` failed (zero pivot), or for ``sigma = 0``
+        (the default) its pivots show ``K`` singular (see the module notes).
     """
     method, ncv, factorization = _options(options, count, info)
     if count >= info.finite_size - (0 if deflate is None else deflate.shape[1]) - 1:
@@ -148,7 +286,7 @@ def _solve(
         )
     PETSc, SLEPc = _import()
     n = info.n
-    sigma = info.suggested_shift if shift is None else float(shift)
+    sigma = 0.0 if shift is None else float(shift)
     prefix = f"modalink_{uuid.uuid4().hex[:16]}_"
     opts = PETSc.Options()
     settings = {
@@ -157,12 +295,15 @@ def _solve(
         "st_ksp_type": "preonly",
         "st_pc_type": factorization,
         "st_pc_factor_mat_solver_type": "petsc",
+        "st_pc_factor_shift_type": "none",
     }
+    if sigma == 0.0:  # exact zeros only; the scale-free pivot-ratio test follows the setup
+        settings["st_pc_factor_zeropivot"] = "0"
     objects: list[Any] = []
     try:
         for key, value in settings.items():
             opts[prefix + key] = value
-        A = _aij(PETSc, K)
+        A = _aij(PETSc, _with_diagonal(K))
         objects.append(A)
         B = _aij(PETSc, M)
         objects.append(B)
@@ -197,12 +338,32 @@ def _solve(
                 objects.append(v)
             eps.setDeflationSpace(defl)
         try:
-            eps.solve()
-        except PETSc.Error as exc:
+            eps.setUp()  # the factorization of K - sigma M
+        except (PETSc.Error, SystemError) as exc:
+            failure = _factor_failure(PETSc, exc, sigma, info)
+            if failure is None:
+                raise
+            raise failure from exc
+        pc = st.getKSP().getPC()
+        objects.append(pc)
+        if pc.getFailedReason() != PETSc.PC.FailedReason.NOERROR:
             raise SingularSystemError(
-                f"SLEPc failed factoring K - sigma M at sigma = {sigma:.3e} "
-                f"(PETSc error {exc}); move the shift or check the supports"
-            ) from exc
+                f"SLEPc failed factoring K - sigma M at sigma = {sigma:.3e} (PETSc PC "
+                f"failed reason {pc.getFailedReason()}); move the shift or check the supports"
+            )
+        if sigma == 0.0:
+            factor = pc.getFactorMatrix()
+            objects.append(factor)
+            pivots = factor.getDiagonal()
+            objects.append(pivots)
+            _check_pivots(np.array(pivots.getArray(), dtype=float), info)
+        try:
+            eps.solve()
+        except (PETSc.Error, SystemError) as exc:
+            failure = _factor_failure(PETSc, exc, sigma, info)
+            if failure is None:
+                raise
+            raise failure from exc
         nconv = int(eps.getConverged())
         iterations = int(eps.getIterationNumber())
         take = min(nconv, count)
