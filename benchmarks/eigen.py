@@ -276,18 +276,6 @@ def _timed_csr_class(clock: _Clock) -> type:
     return TimedCSR
 
 
-class _SlaProxy:
-    def __init__(self, module: Any, clock: _Clock) -> None:
-        self._m, self._clock = module, clock
-
-    def eigh(self, *args: Any, **kwargs: Any) -> Any:
-        with self._clock.section("Rayleigh-Ritz (projected eigh)"):
-            return self._m.eigh(*args, **kwargs)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._m, name)
-
-
 @contextlib.contextmanager
 def _patched(obj: Any, name: str, value: Any) -> Iterator[None]:
     old = getattr(obj, name)
@@ -358,15 +346,19 @@ def profile_backend(
             ),
             (
                 subspace_mod,
-                "relative_residuals",
-                clock.wrap("convergence check (residuals)", subspace_mod.relative_residuals),
+                "residuals_from_products",
+                clock.wrap("convergence check (residuals)", subspace_mod.residuals_from_products),
             ),
             (
                 subspace_mod,
                 "_start_vectors",
                 clock.wrap("start vectors", subspace_mod._start_vectors),
             ),
-            (subspace_mod, "sla", _SlaProxy(subspace_mod.sla, clock)),
+            (
+                subspace_mod,
+                "_rayleigh_ritz",
+                clock.wrap("Rayleigh-Ritz (projected pair)", subspace_mod._rayleigh_ritz),
+            ),
         ]
     else:
         patches += [

@@ -658,3 +658,31 @@ def test_m_orthonormalize_keeps_small_columns_drops_massless_ones() -> None:
     Z = m_orthonormalize(np.column_stack([a, 1e-12 * b, massless, a + 1e-12 * b]), M)
     assert Z.shape == (20, 2)  # the tiny column is kept, the massless and dependent dropped
     np.testing.assert_allclose(Z.T @ (M @ Z), np.eye(2), atol=1e-14)
+
+
+# Clamped Euler-Bernoulli cantilever, first eigenvalue (EI = rho A = L = 1): beta_1^4 with
+# beta_1 = 1.8751040687119611 the first root of cos(b) cosh(b) = -1 (Blevins, Formulas for
+# Natural Frequency and Mode Shape, table 8-1).
+_CANTILEVER_LAMBDA1 = 1.8751040687119611**4
+
+
+@pytest.mark.parametrize("solver", ["arpack", "subspace", "dense"])
+def test_rounding_check_flags_a_mesh_too_fine_for_double_precision(solver: str) -> None:
+    # 100 elements: the eigenvalue error is discretization only, and the check is silent.
+    K, M = lumped_cantilever(100)
+    coarse = solve_modes(K, M, 3, solver=solver)
+    assert coarse.certificate.max_rounding_gap < 1e-7
+    err_100 = float(coarse.eigenvalues[0]) / _CANTILEVER_LAMBDA1 - 1.0
+    # 1600 elements: the residuals still pass, but rounding dominates the eigenvalue. The
+    # discretization part is err_100 / 16**2 (lumped mass converges like h^2: the measured
+    # ratio 100 -> 200 elements is 3.99); the rest is rounding, and the check must see it.
+    K, M = lumped_cantilever(1600)
+    with pytest.warns(RuntimeWarning, match="not resolved in double precision"):
+        fine = solve_modes(K, M, 3, solver=solver, on_failure="warn")
+    cert = fine.certificate
+    assert cert.max_relative_residual <= 1e-8  # the residual check alone would pass
+    rounding = abs(float(fine.eigenvalues[0]) / _CANTILEVER_LAMBDA1 - 1.0 - err_100 / 256.0)
+    assert cert.max_rounding_gap > 1e-5  # ROUNDING_THRESHOLD
+    # the gap bounds the rounding error seen (measured: 20x to 200x above it, by backend)
+    assert cert.max_rounding_gap >= rounding
+    assert cert.to_json()["max_rounding_gap"] == pytest.approx(cert.max_rounding_gap)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -29,6 +30,11 @@ class RawSolution(NamedTuple):
         Backend detail for the certificate (e.g. ``"krylovschur"``), or ``""``.
     shift
         The spectral shift the backend actually used (``None``: none).
+    operator
+        ``B -> (K - sigma M)^{-1} B`` with the backend's factorization (``sigma`` = ``shift``,
+        0 for ``None``), if it has one: the interface polishes the modes with it
+        (:func:`~modalink.solvers.eigen.certificate.normalize`). ``None``: the interface
+        factors ``K - sigma M`` itself.
     """
 
     eigenvalues: FloatArray
@@ -36,6 +42,7 @@ class RawSolution(NamedTuple):
     iterations: int
     detail: str = ""
     shift: float | None = None
+    operator: Callable[[FloatArray], FloatArray] | None = None
 
 
 @dataclass(frozen=True)

@@ -142,4 +142,5 @@ def _solve(
         applications[0],
         f"ncv={ncv}",
         sigma,
+        lu.solve,
     )

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,6 +46,8 @@ from modalink.solvers.eigen._linalg import inertia_below
 from modalink.solvers.eigen._types import FloatArray
 
 __all__ = [
+    "FLEXIBILITY_SPREAD",
+    "ROUNDING_THRESHOLD",
     "ORTHOGONALITY_THRESHOLD",
     "RESIDUAL_FLOOR",
     "RESIDUAL_THRESHOLD",
@@ -53,8 +56,17 @@ __all__ = [
     "certify",
     "normalize",
     "relative_residuals",
+    "residuals_from_products",
+    "rounding_gaps",
 ]
 
+#: The rounding check (:func:`rounding_gaps`) covers the modes with ``lambda - sigma`` up to
+#: this multiple of the lowest one's (beyond, the flexibility quotient loses digits itself).
+FLEXIBILITY_SPREAD = 1e3
+#: Largest accepted rounding gap (relative, in lambda) of a mode. The gap overestimates the
+#: rounding error (20x to 200x on a refined cantilever, tests/test_eigen.py), so a passing
+#: eigenvalue is good to about 1e-6 or better.
+ROUNDING_THRESHOLD = 1e-5
 #: Largest accepted relative residual of a mode.
 RESIDUAL_THRESHOLD = 1e-8
 #: Rounding floor of the residual denominator, relative to ``||K||_1 ||phi||``.
@@ -117,8 +129,8 @@ class Certificate:
     seed
         The integer seed of the start vectors, or ``None`` if a Generator was passed.
     shift
-        The spectral shift the backend used (``None``: none; ARPACK and SLEPc use a small
-        negative one by default).
+        The spectral shift the backend used (``None``: none; ARPACK and SLEPc use 0 by
+        default).
     certify_seconds
         Wall time of the certification (the Sturm factorization dominates).
     residual_threshold, orthogonality_threshold
@@ -130,6 +142,16 @@ class Certificate:
         showed missed modes (an iterative method can miss copies of a repeated eigenvalue,
         e.g. of a symmetric structure), the backend was run again deflated against the
         modes found and the union Rayleigh-Ritz projected.
+    rounding_gaps
+        Per mode, the relative gap between the eigenvalue and its flexibility Rayleigh
+        quotient (:func:`rounding_gaps`): how many digits rounding leaves (NaN: not checked,
+        for modes far above the lowest).
+    max_rounding_gap
+        The largest of them (0 when none was checked).
+    rounding_threshold
+        The largest accepted gap.
+    rounding_note
+        Why the check was skipped (``""`` when it ran).
     """
 
     relative_residuals: FloatArray
@@ -152,9 +174,14 @@ class Certificate:
     orthogonality_threshold: float = ORTHOGONALITY_THRESHOLD
     failures: tuple[str, ...] = field(default=())
     deflation_passes: int = 0
+    rounding_gaps: FloatArray = field(default_factory=lambda: np.zeros(0))
+    max_rounding_gap: float = 0.0
+    rounding_threshold: float = ROUNDING_THRESHOLD
+    rounding_note: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "relative_residuals", _readonly(self.relative_residuals))
+        object.__setattr__(self, "rounding_gaps", _readonly(self.rounding_gaps))
 
     @property
     def passed(self) -> bool:
@@ -185,6 +212,10 @@ class Certificate:
             "passed": self.passed,
             "failures": list(self.failures),
             "deflation_passes": int(self.deflation_passes),
+            "max_rounding_gap": _json_float(self.max_rounding_gap),
+            "rounding_gaps": [_json_float(float(g)) for g in self.rounding_gaps],
+            "rounding_threshold": self.rounding_threshold,
+            "rounding_note": self.rounding_note,
         }
 
 
@@ -259,6 +290,57 @@ def normalize(
     return lam_out, _sign_normalize(Phi_out)
 
 
+def rounding_gaps(
+    M: Any,
+    eigenvalues: FloatArray,
+    shapes: FloatArray,
+    operator: Callable[[FloatArray], FloatArray],
+    sigma: float,
+) -> FloatArray:
+    """Relative gap between each eigenvalue and its flexibility Rayleigh quotient.
+
+    ``lambda_f = sigma + phi^T M phi / (phi^T M (K - sigma M)^{-1} M phi)`` is an estimate of
+    the same eigenvalue that involves no product with ``K``; the returned eigenvalues (and the
+    residuals) come from products with ``K``. In exact arithmetic both agree to second order
+    in the vector error; in floating point they differ by the rounding error of the model:
+    on very fine meshes or large stiffness contrasts ``K phi`` is the small difference of huge
+    terms, and the factorization of ``K`` is as ill-conditioned. The gap measures this
+    (the paper linkage refined to 1e5 DOFs: 7e-3 in lambda_1, where a mesh-convergence study
+    shows both estimates off by 1e-3 to 5e-3 while the residuals are 1e-10; at 1e4 DOFs:
+    6e-7). It is an estimate of the envelope, not of the error itself: on a refined
+    cantilever it lies 20x to 200x above the rounding error observed.
+
+    Parameters
+    ----------
+    M
+        Mass matrix.
+    eigenvalues, shapes
+        The modes (M-orthonormal shapes).
+    operator
+        ``B -> (K - sigma M)^{-1} B``.
+    sigma
+        Its shift.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``|lambda - lambda_f| / |lambda - sigma|`` for the modes with ``lambda - sigma``
+        within ``FLEXIBILITY_SPREAD`` times the smallest (where ``lambda_f`` is itself
+        accurate); NaN for the others and for ``lambda <= sigma``.
+    """
+    lam = np.asarray(eigenvalues, dtype=float)
+    gaps = np.full(lam.shape, np.nan)
+    dist = lam - sigma
+    if not lam.size or not dist.min() > 0.0:
+        return gaps
+    near = dist <= FLEXIBILITY_SPREAD * float(dist.min())
+    P = shapes[:, near]
+    MP = M @ P
+    flex = np.einsum("ij,ij->j", P, MP) / np.einsum("ij,ij->j", MP, np.asarray(operator(MP)))
+    gaps[near] = np.abs(dist[near] - flex) / dist[near]
+    return gaps
+
+
 def relative_residuals(
     K: Any, M: Any, eigenvalues: FloatArray, shapes: FloatArray, *, k_norm: float | None = None
 ) -> FloatArray:
@@ -290,11 +372,33 @@ def relative_residuals(
     """
     if shapes.shape[1] == 0:
         return np.zeros(0)
-    KP = K @ shapes
-    MP = M @ shapes
-    num = np.linalg.norm(KP - MP * eigenvalues, axis=0)
     if k_norm is None:
         k_norm = float(abs(K).sum(axis=0).max()) if K.nnz else 0.0
+    return residuals_from_products(K @ shapes, M @ shapes, eigenvalues, shapes, k_norm=k_norm)
+
+
+def residuals_from_products(
+    KP: FloatArray, MP: FloatArray, eigenvalues: FloatArray, shapes: FloatArray, *, k_norm: float
+) -> FloatArray:
+    """:func:`relative_residuals` from the products ``K Phi`` and ``M Phi`` already formed.
+
+    Parameters
+    ----------
+    KP, MP
+        ``K @ shapes`` and ``M @ shapes``, ``(n, m)``.
+    eigenvalues, shapes
+        The pairs, ``(m,)`` and ``(n, m)``.
+    k_norm
+        ``||K||_1``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Residuals ``(m,)``, as :func:`relative_residuals`.
+    """
+    if shapes.shape[1] == 0:
+        return np.zeros(0)
+    num = np.linalg.norm(KP - MP * eigenvalues, axis=0)
     den = np.maximum(np.linalg.norm(KP, axis=0), np.abs(eigenvalues) * np.linalg.norm(MP, axis=0))
     den = np.maximum(den, RESIDUAL_FLOOR * k_norm * np.linalg.norm(shapes, axis=0))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -401,8 +505,10 @@ def certify(
     certify_seconds: float | None = None,
     shift_used: float | None = None,
     deflation_passes: int = 0,
+    operator: Callable[[FloatArray], FloatArray] | None = None,
+    operator_shift: float = 0.0,
 ) -> Certificate:
-    """Check normalized eigenpairs: residuals, M-orthogonality and the Sturm count.
+    """Check normalized eigenpairs: residuals, M-orthogonality, Sturm count, rounding gap.
 
     Parameters
     ----------
@@ -426,6 +532,9 @@ def certify(
         Recorded as given.
     certify_seconds
         Recorded as given; measured here if ``None``.
+    operator, operator_shift
+        ``B -> (K - s M)^{-1} B`` and its ``s``, for the rounding check
+        (:func:`rounding_gaps`); without it the check is skipped and the note says so.
 
     Returns
     -------
@@ -457,6 +566,21 @@ def certify(
             f"Sturm check failed: {count} eigenvalue(s) below {bound:.9g}, expected "
             f"{expected}" + (f" ({note})" if note else "")
         )
+    if operator is None:
+        gaps = np.full(lam.shape, np.nan)
+        rounding_note = "not checked: K - sigma M could not be factored"
+    else:
+        gaps = rounding_gaps(M, lam, Phi, operator, operator_shift)
+        rounding_note = "" if np.isfinite(gaps).any() or not lam.size else "no mode above sigma"
+    max_gap = float(np.nanmax(gaps)) if np.isfinite(gaps).any() else 0.0
+    if not max_gap <= ROUNDING_THRESHOLD:
+        worst = int(np.nanargmax(gaps))
+        failures.append(
+            f"eigenvalue {worst + 1} is not resolved in double precision: its stiffness and "
+            f"flexibility Rayleigh quotients differ by {max_gap:.3e} (relative, threshold "
+            f"{ROUNDING_THRESHOLD:g}); the mesh is too fine or the stiffness contrast too large "
+            "for the frequencies to be trusted to more digits than this"
+        )
     elapsed = time.perf_counter() - t0 if certify_seconds is None else certify_seconds
     return Certificate(
         relative_residuals=res,
@@ -477,4 +601,7 @@ def certify(
         certify_seconds=float(elapsed),
         failures=tuple(failures),
         deflation_passes=int(deflation_passes),
+        rounding_gaps=gaps,
+        max_rounding_gap=max_gap,
+        rounding_note=rounding_note,
     )

@@ -14,6 +14,7 @@ import math
 import numbers
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -26,7 +27,7 @@ from modalink.exceptions import (
     InputError,
     SingularSystemError,
 )
-from modalink.solvers.eigen._linalg import m_orthonormalize
+from modalink.solvers.eigen._linalg import factorize, m_orthonormalize, shifted
 from modalink.solvers.eigen._types import FloatArray, ProblemInfo, RawSolution, RngLike
 from modalink.solvers.eigen.certificate import Certificate, certify, normalize
 
@@ -270,6 +271,7 @@ def _build(
     deflation_passes: int = 0,
 ) -> Modes:
     lam, shapes = normalize(K, M, raw.eigenvalues, raw.vectors)
+    operator, sigma = _flexibility_operator(K, M, raw, info)
     seconds = time.perf_counter() - t0
     backend = solver if not raw.detail else f"{solver}:{raw.detail}"
     cert = certify(
@@ -285,6 +287,8 @@ def _build(
         seed=seed,
         shift_used=raw.shift,
         deflation_passes=deflation_passes,
+        operator=operator,
+        operator_shift=sigma,
     )
     return Modes(
         eigenvalues=lam,
@@ -301,6 +305,25 @@ def _build(
 def _missed(cert: Certificate) -> bool:
     """True if the Sturm count shows eigenvalues below the bound that were not returned."""
     return (not cert.sturm_ok) and cert.sturm_count > cert.sturm_expected >= 0
+
+
+def _flexibility_operator(
+    K: Any, M: Any, raw: RawSolution, info: ProblemInfo
+) -> tuple[Callable[[FloatArray], FloatArray] | None, float]:
+    """``(K - sigma M)^{-1}`` for the certificate's rounding check, and ``sigma``.
+
+    The backend's own factorization when it passes one (ARPACK, subspace); otherwise one
+    SuperLU factorization here (SLEPc, dense). ``None`` if ``K - sigma M`` is singular (the
+    check is then skipped, and says so).
+    """
+    sigma = 0.0 if raw.shift is None else float(raw.shift)
+    if raw.operator is not None:
+        return raw.operator, sigma
+    try:
+        lu = factorize(shifted(K, M, sigma), sigma=sigma, suggested_shift=info.suggested_shift)
+    except SingularSystemError:
+        return None, sigma
+    return lu.solve, sigma
 
 
 def _merge(
@@ -326,6 +349,7 @@ def _merge(
         modes.certificate.iterations + extra.iterations,
         first.detail,
         first.shift,
+        first.operator,
     )
 
 

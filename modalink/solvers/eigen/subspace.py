@@ -28,15 +28,15 @@ of modes on both sides of ``sigma`` give spurious Ritz values near it).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 
 from modalink.exceptions import ConvergenceError, InputError
 from modalink.solvers.eigen._linalg import factorize, m_orthonormalize, shifted
 from modalink.solvers.eigen._types import FloatArray, ProblemInfo, RawSolution
-from modalink.solvers.eigen.certificate import relative_residuals
+from modalink.solvers.eigen.certificate import relative_residuals, residuals_from_products
 
 __all__ = ["DEFAULT_MAX_ITERATIONS", "OPTIONS", "iteration_vectors"]
 
@@ -102,6 +102,92 @@ def _start_vectors(
     return np.column_stack(cols)
 
 
+def _rayleigh_ritz(
+    Z: FloatArray, MZ: FloatArray, KZ: FloatArray, *, drop: float = 1e-12
+) -> tuple[FloatArray, FloatArray]:
+    """Ritz pairs of ``(K, M)`` on ``span(Z)``: ascending ``rho``, ``Q`` with ``(ZQ)^T M ZQ = I``.
+
+    Bathe's projected pair ``(Z^T K Z, Z^T M Z)`` is solved directly (no orthonormalization
+    of ``Z`` in ``n`` dimensions): the columns are scaled to unit M-norm and ``Z^T M Z`` is
+    diagonalized; directions with a Gram eigenvalue below ``drop`` (linear dependence, or no
+    mass: a start vector in the null space of a singular ``M``) are left out, so ``Q`` may have
+    fewer columns than ``Z``. All of it is ``q x q`` work.
+    """
+    d = np.einsum("ij,ij->j", Z, MZ)
+    ok = d > drop * max(float(d.max(initial=0.0)), np.finfo(float).tiny)
+    s = np.zeros_like(d)
+    s[ok] = 1.0 / np.sqrt(d[ok])
+    S = np.outer(s, s)
+    Mq = (Z.T @ MZ) * S
+    Kq = (Z.T @ KZ) * S
+    g, U = np.linalg.eigh(0.5 * (Mq + Mq.T))
+    keep = g > drop * max(float(g[-1]), np.finfo(float).tiny)
+    B = U[:, keep] / np.sqrt(g[keep])
+    C = B.T @ Kq @ B
+    rho, W = np.linalg.eigh(0.5 * (C + C.T))
+    return rho, (B @ W) * s[:, None]
+
+
+def _window(
+    K: Any,
+    M: Any,
+    count: int,
+    q: int,
+    X: FloatArray,
+    solve: Callable[[FloatArray], FloatArray],
+    refill: Callable[[FloatArray, int], FloatArray],
+    tolerance: float,
+    sigma: float,
+    k_norm: float,
+    limit: int,
+    info: ProblemInfo,
+    res_tol: float,
+) -> RawSolution:
+    """Subspace iteration for an interior window (positive shift); see the module notes.
+
+    The Rayleigh-Ritz step is done on ``T = (K - sigma M)^{-1} M`` in the M-inner product,
+    whose wanted eigenvalues ``nu = 1/(lambda - sigma)`` are its extreme ones (a K-projection
+    would give spurious Ritz values between the two sides of sigma).
+    """
+    X = refill(m_orthonormalize(solve(M @ X), M), q)
+    lam_prev: FloatArray | None = None
+    best_res = np.inf
+    stagnant = 0
+    lam = np.zeros(count)
+    V = X[:, :count]
+    for it in range(1, limit + 1):
+        MX = M @ X
+        W = solve(MX)
+        Tq = MX.T @ W
+        nu, Qv = np.linalg.eigh(0.5 * (Tq + Tq.T))
+        order = np.argsort(-np.abs(nu), kind="stable")
+        Qv = Qv[:, order]
+        V = X @ Qv[:, :count]
+        lam = np.einsum("ij,ij->j", V, K @ V) / np.einsum("ij,ij->j", V, M @ V)
+        X = refill(m_orthonormalize(W @ Qv, M), q)
+        lam_sorted = np.sort(lam)
+        if lam_prev is not None:
+            step = np.abs(lam_sorted - lam_prev)
+            scale = np.maximum(np.abs(lam_sorted), np.abs(lam_sorted - sigma))
+            if np.all((step <= tolerance * scale) | (step <= 1e-2 * info.zero_tolerance)):
+                res = float(np.max(relative_residuals(K, M, lam, V, k_norm=k_norm)))
+                converged = res <= res_tol
+                if not converged and res < 0.5 * best_res:
+                    best_res, stagnant = res, 0
+                elif not converged:
+                    stagnant += 1
+                    converged = stagnant >= _STAGNATION_ITERATIONS
+                if converged:
+                    return RawSolution(lam.copy(), V.copy(), it, f"q={q}", sigma)
+        lam_prev = lam_sorted
+    raise ConvergenceError(
+        f"subspace iteration did not converge in {limit} iterations (q = {q}, count = "
+        f"{count}, tolerance = {tolerance:g}); raise max_iterations or the number of "
+        "iteration vectors (backend_options={'vectors': ...})",
+        partial=RawSolution(lam.copy(), V.copy(), limit, f"q={q}", sigma),
+    )
+
+
 def _solve(
     K: Any,
     M: Any,
@@ -165,75 +251,129 @@ def _solve(
                 Y = Y - deflate @ (DtM @ Y)
         return Y
 
-    def refill(Z: FloatArray, want: int) -> FloatArray:
-        """Complete the M-orthonormal Z to ``want`` columns with random directions."""
+    def refill(Z: FloatArray, want: int, against: FloatArray | None = None) -> FloatArray:
+        """Complete the M-orthonormal Z to ``want`` columns with random directions.
+
+        ``against`` (M-orthonormal, optional): the new directions are also M-orthogonal to it.
+        """
         for _ in range(5):
             missing = want - Z.shape[1]
             if missing <= 0:
                 break
             R = solve(M @ rng.standard_normal((n, missing)))
             for _ in range(2):
+                if against is not None and against.shape[1]:
+                    R = R - against @ (against.T @ (M @ R))
                 R = R - Z @ (Z.T @ (M @ R))
             Z = np.column_stack([Z, m_orthonormalize(R, M)])
             Z = m_orthonormalize(Z, M)
         return Z
 
-    window = shift is not None and shift > 0.0
     k_norm = float(abs(K).sum(axis=0).max())
     X = _start_vectors(K, M, q, start, rng, info)
-    if window:
-        X = refill(m_orthonormalize(solve(M @ X), M), q)
+    if shift is not None and shift > 0.0:
+        return _window(
+            K, M, count, q, X, solve, refill, tolerance, shift, k_norm, limit, info, res_tol
+        )
+    # Locked (converged) pairs: columns [:nl] of `locked`, taken out of the iteration; the
+    # active block is kept M-orthogonal to them (so each iteration solves fewer columns).
+    locked = np.empty((n, count))
+    locked_m = np.empty((n, count))  # M @ locked
+    locked_lam = np.empty(count)
+    nl = 0
+    MX = M @ X
     lam_prev: FloatArray | None = None
     best_res = np.inf
     stagnant = 0
-    lam = np.zeros(count)
-    V = X[:, :count]
+    lam = np.zeros(0)
+    X_act = X[:, :0]
+
+    def result(iterations: int) -> RawSolution:
+        need = count - nl
+        return RawSolution(
+            np.concatenate([locked_lam[:nl], lam[:need]]),
+            np.column_stack([locked[:, :nl], X_act[:, :need]]),
+            iterations,
+            f"q={q}",
+            shift,
+            lu.solve,
+        )
+
     for it in range(1, limit + 1):
-        if not window:
-            # Bathe: Xbar = (K - sigma M)^{-1} M X, Ritz pairs of (Xbar^T K Xbar, Xbar^T M Xbar)
-            Z = refill(m_orthonormalize(solve(M @ X), M), q)
-            Kq = Z.T @ (K @ Z)
-            Mq = Z.T @ (M @ Z)
-            rho, Qv = sla.eigh(0.5 * (Kq + Kq.T), 0.5 * (Mq + Mq.T))
-            X = Z @ Qv
-            V = X[:, :count]
-            lam = rho[:count]
-        else:
-            # interior window: Rayleigh-Ritz of T = (K - sigma M)^{-1} M in the M-inner
-            # product, whose wanted eigenvalues nu = 1/(lambda - sigma) are its extreme ones
-            # (a K-projection would give spurious Ritz values between the two sides of sigma)
-            MX = M @ X
-            W = solve(MX)
-            Tq = MX.T @ W
-            nu, Qv = np.linalg.eigh(0.5 * (Tq + Tq.T))
-            order = np.argsort(-np.abs(nu), kind="stable")
-            Qv = Qv[:, order]
-            V = X @ Qv[:, :count]
-            lam = np.einsum("ij,ij->j", V, K @ V) / np.einsum("ij,ij->j", V, M @ V)
-            X = refill(m_orthonormalize(W @ Qv, M), q)
-        lam_sorted = np.sort(lam)
-        converged = False
+        need = count - nl
+        # Bathe: Xbar = (K - sigma M)^{-1} M X, Ritz pairs of (Xbar^T K Xbar, Xbar^T M Xbar)
+        Z = solve(MX)
+        KZ = MX  # (K - sigma M) Z = M X: Bathe's projection needs no product with K
+        if nl:
+            # one classical Gram-Schmidt pass suffices: the locked vectors are converged
+            # eigenvectors, so Z has only small components along them; K locked = M locked
+            # diag(lam) up to their residual, which keeps K Z = M X - M locked lam C
+            Cl = locked_m[:, :nl].T @ Z
+            Z -= locked[:, :nl] @ Cl
+            KZ = MX - locked_m[:, :nl] @ ((locked_lam[:nl] - sigma)[:, None] * Cl)
+        MZ = M @ Z
+        if sigma != 0.0:
+            KZ = KZ + sigma * MZ
+        # Z^T K Z from Z^T M X: no cancellation (on fine meshes K z loses most of its digits
+        # to rounding, which would spoil the Ritz values; Bathe, FEP §11.6.3, eq. 11.119)
+        lam, Qv = _rayleigh_ritz(Z, MZ, KZ)
+        if lam.size < Z.shape[1]:
+            # rank-deficient block (a start vector in the null space of a singular M, or
+            # directions merging when the wanted spectrum is very wide): M-orthonormalize in
+            # n dimensions, refill with (K - sigma M)^{-1} M r for random r, project with K
+            Z = refill(m_orthonormalize(Z, M), q - nl, against=locked[:, :nl])
+            MZ = M @ Z
+            KZ = K @ Z
+            lam, Qv = _rayleigh_ritz(Z, MZ, KZ)
+        X_act = Z @ Qv
+        MX = MZ @ Qv
+        if lam.size < q - nl:
+            # still short after the refill (rare): fresh random directions, M-orthogonal to
+            # the block and to the locked vectors
+            R = rng.standard_normal((n, q - nl - lam.size))
+            for _ in range(2):
+                R -= X_act @ (MX.T @ R)
+                if nl:
+                    R -= locked[:, :nl] @ (locked_m[:, :nl].T @ R)
+            X_act = np.column_stack([X_act, R])
+            MX = np.column_stack([MX, M @ R])
+        if lam.size < need:
+            lam_prev = None  # too few Ritz values for the convergence test
+            continue
         if lam_prev is not None:
-            step = np.abs(lam_sorted - lam_prev)
-            scale = np.maximum(np.abs(lam_sorted), np.abs(lam_sorted - sigma))
+            step = np.abs(lam[:need] - lam_prev[:need])
+            scale = np.maximum(np.abs(lam[:need]), np.abs(lam[:need] - sigma))
             # Bathe's relative criterion; a zero (rigid-body) eigenvalue has only rounding
             # noise, so changes below 1e-2 of the zero tolerance count as converged too
-            if np.all((step <= tolerance * scale) | (step <= 1e-2 * info.zero_tolerance)):
-                res = float(np.max(relative_residuals(K, M, lam, V, k_norm=k_norm)))
-                if res <= res_tol:
-                    converged = True
-                elif res < 0.5 * best_res:
-                    best_res = res
-                    stagnant = 0
+            settled = (step <= tolerance * scale) | (step <= 1e-2 * info.zero_tolerance)
+            run = need if settled.all() else int(np.argmin(settled))  # leading settled run
+            res = residuals_from_products(
+                KZ @ Qv[:, :run], MX[:, :run], lam[:run], X_act[:, :run], k_norm=k_norm
+            )
+            done = res <= res_tol
+            if run == need and not done.all():
+                # residuals stagnating above the tolerance (the rounding limit of an
+                # ill-conditioned model): stop after a few iterations; the certificate decides
+                worst = float(np.max(res))
+                if worst < 0.5 * best_res:
+                    best_res, stagnant = worst, 0
                 else:
                     stagnant += 1
-                    converged = stagnant >= _STAGNATION_ITERATIONS
-        if converged:
-            return RawSolution(lam.copy(), V.copy(), it, f"q={q}", shift)
-        lam_prev = lam_sorted
+                    if stagnant >= _STAGNATION_ITERATIONS:
+                        done[:] = True
+            lock = run if done.all() else int(np.argmin(done))
+            if lock == need:
+                return result(it)
+            if lock:
+                locked[:, nl : nl + lock] = X_act[:, :lock]
+                locked_m[:, nl : nl + lock] = MX[:, :lock]
+                locked_lam[nl : nl + lock] = lam[:lock]
+                nl += lock
+                X_act, MX, lam = X_act[:, lock:], MX[:, lock:], lam[lock:]
+        lam_prev = lam
     raise ConvergenceError(
         f"subspace iteration did not converge in {limit} iterations (q = {q}, count = "
         f"{count}, tolerance = {tolerance:g}); raise max_iterations or the number of "
         "iteration vectors (backend_options={'vectors': ...})",
-        partial=RawSolution(lam.copy(), V.copy(), limit, f"q={q}", shift),
+        partial=result(limit),
     )
