@@ -168,9 +168,14 @@ def test_direct_error_order_two_frozen(frozen, integrator):
     assert err[2.0] > err[1.0] > err[0.5]
 
 
-def test_direct_error_order_two_paper(paper):
-    # KED Newmark on the moving linkage: same second order (the matrices vary smoothly in t).
-    err = _direct(paper, "newmark")
+@pytest.mark.parametrize("integrator", ["newmark", "hht", "generalized-alpha"])
+def test_direct_error_order_two_paper(paper, integrator):
+    # KED on the moving linkage: the same second order (Hughes, The Finite Element Method,
+    # ch. 9: Newmark average acceleration, HHT-alpha and generalized-alpha are all
+    # second-order accurate; the matrices vary smoothly in t). The alpha-weighted part of the
+    # balance takes each state with its own configuration's K, C, M; with the new
+    # configuration's matrices for both it was first order (slope 0.9 to 1.4).
+    err = _direct(paper, integrator)
     slope = math.log(err[1.0] / err[0.5]) / math.log(2.0)
     assert 1.7 < slope < 2.4, slope
 
@@ -198,11 +203,49 @@ def test_refused_and_skipped(frame, paper):
     assert cd
     assert all(r.refused is not None and "stability limit" in r.refused for r in cd)
     assert all(math.isnan(r.max_rel_error) for r in cd)
-    assert not any(r.integrator != "newmark" for r in paper.runs)
+    # The moving-mechanism stepper runs the implicit direct integrators (newmark, hht,
+    # generalized-alpha: modalink/solvers/time/varying.py) and refuses central difference
+    # (modalink/analyses/transient.py::_moving): the default grid's four integrators become
+    # three on the moving paper scene, each at both requested dt factors, none refused.
+    direct = {(r.integrator, r.dt_factor) for r in paper.runs if r.path == "direct"}
+    assert direct == {(i, f) for i in ("newmark", "hht", "generalized-alpha") for f in (1.0, 0.5)}
+    for integrator in ("hht", "generalized-alpha"):
+        err = _direct(paper, integrator)
+        assert set(err) == {1.0, 0.5}, integrator
+        assert all(math.isfinite(e) for e in err.values()), (integrator, err)
+        assert err[0.5] < err[1.0], (integrator, err)  # a consistent integrator converges
+    assert not any(r.integrator == "central-difference" for r in paper.runs)
+    assert all(r.integrator == "newmark" for r in paper.runs if r.path == "modal")
     assert not any(r.integration == "exact" for r in paper.runs)
-    assert any("only the Newmark" in n for n in paper.notes)
+    skipped = [n for n in paper.notes if "skipped" in n]
+    assert len(skipped) == 2, paper.notes
+    assert "skipped direct integrator central-difference (" in skipped[0]  # only that one
+    assert "conditionally stable" in skipped[0]  # and why
+    assert "skipped modal integration 'exact' (" in skipped[1]
+    assert "fixed structure" in skipped[1]
+    assert not any("skipped" in n for n in frame.notes)  # a fixed structure skips nothing
     assert any("crank revolutions" in n for n in paper.notes)
     assert paper.revolutions == pytest.approx(0.1, rel=1e-3)
+
+
+def test_moving_requested_integrators():
+    # A grid asking the moving paper scene for HHT, generalized-alpha and central difference
+    # only (no modal runs; 0.02 revolution, reference at Δt/2: bookkeeping, not accuracy):
+    # the two implicit integrators run, central difference is skipped with a note.
+    grid = CompareGrid(
+        integrators=("hht", "generalized-alpha", "central-difference"),
+        dt_factors=(1.0,),
+        modal_counts=(),
+        revolutions=0.02,
+        reference_factor=2,
+    )
+    c = compare(load_scene(PAPER), grid)
+    assert [r.integrator for r in c.runs] == ["hht", "generalized-alpha"]
+    assert all(r.refused is None and math.isfinite(r.max_rel_error) for r in c.runs)
+    assert [n for n in c.notes if "skipped" in n] == [
+        n for n in c.notes if n.startswith("moving mechanism: skipped direct integrator")
+    ]
+    assert sum("central-difference" in n for n in c.notes) == 1
 
 
 def test_grid_validation():

@@ -16,10 +16,14 @@ maximum of the per-DOF maxima, the RMS over every DOF and time, and the largest 
 error. Outputs mix metres and radians, so the overall absolute errors are only indicative; the
 relative error is the one used to rank the methods (:meth:`Comparison.cheapest`).
 
-A moving mechanism supports only the Newmark direct integrator and Newmark modal integration;
-the other grid entries are skipped (and listed in :attr:`Comparison.notes`). Every run on a
-mechanism repeats the kinematics and the assembly at each step, so the default compares over a
-short span of the motion, :attr:`CompareGrid.revolutions` = 0.25 crank revolution.
+A moving mechanism is integrated by the kineto-elastodynamic stepper, which supports the
+implicit direct integrators (Newmark, HHT, generalized-alpha) and Newmark modal integration:
+the explicit central difference and the 'exact' modal integration (fixed structures only) are
+skipped, and each skipped entry is named with its reason in :attr:`Comparison.notes`. The modal
+runs use the Newmark constants on both kinds of scene and are paired with the direct Newmark run
+at the same Δt (:attr:`CompareRun.vs_direct_same_dt`). Every run on a mechanism repeats the
+kinematics and the assembly at each step, so the default compares over a short span of the
+motion, :attr:`CompareGrid.revolutions` = 0.25 crank revolution.
 """
 
 from __future__ import annotations
@@ -54,6 +58,9 @@ Count = int | Literal["all"]
 Progress = Callable[[int, int], None]
 DirectIntegrator = Literal["newmark", "hht", "generalized-alpha", "central-difference"]
 
+#: Direct integrators of the moving-mechanism stepper (:mod:`modalink.solvers.time.varying`).
+_MOVING_INTEGRATORS: tuple[DirectIntegrator, ...] = ("newmark", "hht", "generalized-alpha")
+
 #: Relative error levels at which :meth:`Comparison.cheapest` is reported.
 ERROR_LEVELS: tuple[float, ...] = (1e-1, 1e-2, 1e-3, 1e-4, 1e-6)
 
@@ -76,8 +83,8 @@ class CompareGrid:
     dt_factors
         Time steps of the direct runs, as fractions of the scene's Δt.
     integrators
-        Direct integrators (fixed structures; a mechanism uses ``"newmark"`` only). A
-        conditionally stable integrator above its limit is recorded as refused.
+        Direct integrators. A conditionally stable integrator above its limit is recorded as
+        refused; a mechanism skips ``"central-difference"``, which its stepper does not support.
     duration
         Time span (s) compared; ``None``: the scene's for a fixed structure, ``revolutions``
         for a mechanism.
@@ -542,16 +549,20 @@ def compare(
     integrators: list[DirectIntegrator] = list(g.integrators)
     integrations: list[Literal["newmark", "exact"]] = list(g.modal_integrations)
     if moving:
-        skipped = [i for i in integrators if i != "newmark"]
+        skipped = [i for i in integrators if i not in _MOVING_INTEGRATORS]
         if skipped:
             notes.append(
-                "moving mechanism: only the Newmark direct integrator is available; skipped "
+                "moving mechanism: skipped direct integrator "
                 + ", ".join(skipped)
+                + " (explicit and only conditionally stable, which the moving-mechanism stepper "
+                "does not support; it runs " + ", ".join(_MOVING_INTEGRATORS) + ")"
             )
-        integrators = [i for i in integrators if i == "newmark"]
-        if "exact" in integrations:
+        integrators = [i for i in integrators if i in _MOVING_INTEGRATORS]
+        if "exact" in integrations and g.modal_counts and g.modal_dt_factors:
             notes.append(
-                "moving mechanism: 'exact' modal integration is for fixed structures; skipped"
+                "moving mechanism: skipped modal integration 'exact' (piecewise-exact "
+                "integration needs constant matrices, i.e. a fixed structure; the modal runs "
+                "use 'newmark')"
             )
         integrations = [i for i in integrations if i == "newmark"]
     direct_plan = [(i, f) for i in integrators for f in g.dt_factors]

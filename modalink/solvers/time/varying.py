@@ -1,23 +1,29 @@
 """Generalized-alpha time stepping with matrices that change every step (the moving linkage, KED).
 
-At each step ``t -> t + dt`` the equations are balanced at the generalized midpoint with the
-matrices of the **new** configuration (the one at ``t + dt``, index 1; index 0 is ``t``)::
+At each step ``t -> t + dt`` the equations are balanced at the generalized midpoint, each
+state with the matrices of its own configuration (index 1: ``t + dt``, index 0: ``t``)::
 
-    M₁ [(1 − αm) Ü₁ + αm Ü₀] + C₁ [(1 − αf) U̇₁ + αf U̇₀] + K₁ [(1 − αf) U₁ + αf U₀]
+    (1 − αm) M₁ Ü₁ + αm M₀ Ü₀ + (1 − αf) (C₁ U̇₁ + K₁ U₁) + αf (C₀ U̇₀ + K₀ U₀)
         = (1 − αf) R₁ + αf R₀,
 
-with Newmark's kinematic relations in Bathe's form (constants ``a0 .. a7``, the paper's form,
-NOTES §1) and ``R₀`` the load of the previous step. This is the recurrence of
-:class:`~modalink.solvers.time.newmark.NewmarkFamily` (same sign convention: Newmark is
-``αm = αf = 0``, where it is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is ``αm = 0,
-αf = −α``; Chung–Hulbert's generalized-α has both) with ``K, M, C`` taken at ``t + dt``; with
-constant matrices it *is* the fixed-structure method. Only the unconditionally stable
-parameters (``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are accepted.
+i.e. the inertia, damping and elastic forces of each state are weighted, as in the
+generalized-α method for nonlinear problems (Erlicher, Bonaventura & Bursi, Comput. Mech. 28,
+2002). Weighting the *states* with the new configuration's matrices instead
+(``K₁ [(1 − αf) U₁ + αf U₀]``) leaves an error ``αf (K₁ − K₀) U₀ = O(Δt)`` in every balance,
+and the method drops to first order on a moving linkage (measured: slopes 0.9 to 1.4; now 2,
+``tests/test_compare.py``). Newmark's kinematic relations are in Bathe's form (constants
+``a0 .. a7``, the paper's form, NOTES §1). The sign convention is that of
+:class:`~modalink.solvers.time.newmark.NewmarkFamily`: Newmark is ``αm = αf = 0``, where the
+balance is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is ``αm = 0, αf = −α``;
+Chung–Hulbert's generalized-α has both. With constant matrices it *is* the fixed-structure
+method. Only the unconditionally stable parameters (``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are
+accepted.
 
 The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step.
 The **modal** path takes the modes ``Φ₁`` of the new configuration (M₁-orthonormal), projects the
-state onto them (``x = Φ₁ᵀ M₁ U``) and the previous load as ``Φ₁ᵀ R₀``, advances the decoupled
-modal equations with the same balance, and returns ``U₁ = Φ₁ x₁`` — plus, with the static
+state onto them (``x = Φ₁ᵀ M₁ U``) and the previous state's share of the balance (formed in
+the modal model of its own configuration), advances the decoupled modal equations with the
+same balance, and returns ``U₁ = Φ₁ x₁`` — plus, with the static
 correction, the quasi-static response of the truncated modes ``K₁⁻¹ R₁ − Φ₁ Ω⁻² Φ₁ᵀ R₁``
 (mode-acceleration method). With every mode, a nonsingular M and damping that the modes
 diagonalise (Rayleigh or modal), both paths solve the same discrete equations, so they agree
@@ -173,15 +179,39 @@ def _start(
     return _Scheme.of(beta, gamma, alpha_m, alpha_f, dt), S, state, out
 
 
-def _first_load(
-    system_at: Callable[[float], StepMatrices], r0: FloatArray | None, alpha_f: float
-) -> FloatArray | None:
-    """The load at ``t = 0`` when the balance needs it (``alpha_f != 0``), else ``None``."""
-    if not alpha_f:
+def _start_matrices(
+    system_at: Callable[[float], StepMatrices], r0: FloatArray | None, sc: _Scheme
+) -> StepMatrices | None:
+    """The equations at ``t = 0`` when the balance needs them (an alpha != 0), else ``None``.
+
+    ``r0``, if given, replaces the load of ``system_at(0.0)``.
+    """
+    if not (sc.alpha_f or sc.alpha_m):
         return None
+    m0 = system_at(0.0)
     if r0 is not None:
-        return np.array(r0, dtype=float)
-    return np.asarray(system_at(0.0).R, dtype=float)
+        m0 = StepMatrices(K=m0.K, M=m0.M, C=m0.C, R=np.array(r0, dtype=float))
+    return m0
+
+
+def _old_forces(
+    sc: _Scheme, m: StepMatrices, u: FloatArray, v: FloatArray, a: FloatArray
+) -> FloatArray:
+    """The previous step's share of the balance, ``αf (K₀ U₀ + C₀ U̇₀ − R₀) + αm M₀ Ü₀``."""
+    g = m.K @ u - m.R
+    if m.C is not None:
+        g = g + m.C @ v
+    return np.asarray(sc.alpha_f * g + sc.alpha_m * (m.M @ a))
+
+
+def _modal_old_forces(
+    sc: _Scheme, m: StepMatrices, basis: ModalBasis, u: FloatArray, v: FloatArray, a: FloatArray
+) -> FloatArray:
+    """:func:`_old_forces` of the modal model: ``K Φ x = M Φ ω² x``, damping ``2ξω`` per mode."""
+    phi, w = basis.shapes, basis.omegas
+    x, xd, xdd = (phi.T @ (m.M @ y) for y in (u, v, a))
+    inner = sc.alpha_f * (w**2 * x + 2.0 * basis.xi * w * xd) + sc.alpha_m * xdd
+    return np.asarray(m.M @ (phi @ inner) - sc.alpha_f * m.R)
 
 
 def _finite(u: FloatArray, t: float) -> None:
@@ -205,11 +235,11 @@ def direct_varying(
 ) -> VaryingHistory:
     """Direct generalized-alpha over time-varying matrices (K̂ refactored every step).
 
-    Each step solves the balance at the generalized midpoint with the matrices of the new
-    configuration (module docstring), ``K̂ U₁ = R̂`` with
-    ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` and
-    ``R̂ = (1 − αf) R₁ + αf R₀ + M₁ [(1 − αm)(a0 U₀ + a2 U̇₀ + a3 Ü₀) − αm Ü₀]
-    + C₁ [(1 − αf)(a1 U₀ + a4 U̇₀ + a5 Ü₀) − αf U̇₀] − αf K₁ U₀``. With constant matrices
+    Each step solves the balance at the generalized midpoint (module docstring),
+    ``K̂ U₁ = R̂`` with ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` and
+    ``R̂ = (1 − αf) R₁ − G₀ + (1 − αm) M₁ (a0 U₀ + a2 U̇₀ + a3 Ü₀)
+    + (1 − αf) C₁ (a1 U₀ + a4 U̇₀ + a5 Ü₀)``, ``G₀ = αf (K₀ U₀ + C₀ U̇₀ − R₀) + αm M₀ Ü₀``
+    from the previous step's matrices. With constant matrices
     this is :class:`~modalink.solvers.time.newmark.NewmarkFamily`'s recurrence.
 
     Parameters
@@ -245,34 +275,31 @@ def direct_varying(
     c, am, af = sc.c, sc.alpha_m, sc.alpha_f
     timings = {"matrices": 0.0, "factor": 0.0, "solve": 0.0}
     start = time.perf_counter()
-    r_prev = _first_load(system_at, r0, af)
+    m0 = _start_matrices(system_at, r0, sc)
+    g_old = None if m0 is None else _old_forces(sc, m0, u, v, a)
     for step in range(1, n_steps + 1):
         t = step * dt
         t0 = time.perf_counter()
         m = system_at(t)
         t1 = time.perf_counter()
         k_hat = (sc.wk * m.K if af else m.K) + sc.wm * m.M
-        r = m.R if r_prev is None else (1.0 - af) * m.R + af * r_prev
         wm = c.a0 * u + c.a2 * v + c.a3 * a
-        if am:
-            wm = (1.0 - am) * wm - am * a
-        r_hat = r + m.M @ wm
+        if g_old is None:
+            r_hat = m.R + m.M @ wm
+        else:
+            r_hat = (1.0 - af) * m.R - g_old + (1.0 - am) * (m.M @ wm)
         if m.C is not None:
             k_hat = k_hat + sc.wc * m.C
             wc = c.a1 * u + c.a4 * v + c.a5 * a
-            if af:
-                wc = (1.0 - af) * wc - af * v
-            r_hat = r_hat + m.C @ wc
-        if af:
-            r_hat = r_hat - af * (m.K @ u)
+            r_hat = r_hat + (m.C @ wc if g_old is None else (1.0 - af) * (m.C @ wc))
         lu = spla.splu(sp.csc_matrix(k_hat), permc_spec="MMD_AT_PLUS_A")
         t2 = time.perf_counter()
         u_new = lu.solve(r_hat)
         a_new = c.a0 * (u_new - u) - c.a2 * v - c.a3 * a
         v = v + c.a6 * a + c.a7 * a_new
         u, a = u_new, a_new
-        if r_prev is not None:
-            r_prev = m.R
+        if g_old is not None:
+            g_old = _old_forces(sc, m, u, v, a)
         _finite(u, t)
         out[step] = S @ u
         t3 = time.perf_counter()
@@ -306,10 +333,11 @@ def modal_varying(
     """Modal superposition over time-varying matrices, the basis following the configuration.
 
     Each step projects the state ``(U₀, U̇₀, Ü₀)`` on the modes ``Φ₁`` of the new
-    configuration (``x = Φ₁ᵀ M₁ U``) and the loads as ``Φ₁ᵀ R₁``, ``Φ₁ᵀ R₀``, then solves
-    the balance of :func:`direct_varying` per mode:
-    ``(1 − αm) ẍ₁ + αm ẍ₀ + 2ξω [(1 − αf) ẋ₁ + αf ẋ₀] + ω² [(1 − αf) x₁ + αf x₀]
-    = Φ₁ᵀ [(1 − αf) R₁ + αf R₀]``.
+    configuration (``x = Φ₁ᵀ M₁ U``), then solves the balance of :func:`direct_varying` per
+    mode: ``(1 − αm) ẍ₁ + (1 − αf) (2ξω ẋ₁ + ω² x₁) = Φ₁ᵀ [(1 − αf) R₁ − G₀]``, with the
+    previous state's share ``G₀ = αf (M₀ Φ₀ (ω₀² x₀ + 2ξω₀ ẋ₀) − R₀) + αm M₀ Φ₀ ẍ₀`` formed
+    in the modal model of its own configuration (the modes at ``t = 0`` are computed once
+    for it when an alpha is not zero).
 
     Parameters
     ----------
@@ -342,7 +370,12 @@ def modal_varying(
     timings = {"matrices": 0.0, "modes": 0.0, "solve": 0.0}
     basis: ModalBasis | None = None
     start = time.perf_counter()
-    r_prev = _first_load(system_at, r0, af)
+    m0 = _start_matrices(system_at, r0, sc)
+    g_old: FloatArray | None = None
+    if m0 is not None:
+        # the t = 0 share in the modal model's own terms (its damping is modal)
+        basis = modes_at(m0, None)
+        g_old = _modal_old_forces(sc, m0, basis, u, v, a)
     k = 0
     for step in range(1, n_steps + 1):
         t = step * dt
@@ -361,16 +394,12 @@ def modal_varying(
         two_xi_w = 2.0 * z * w
         w2 = w**2
         k_hat = (sc.wk * w2 if af else w2) + sc.wm + sc.wc * two_xi_w
-        fr = f if r_prev is None else (1.0 - af) * f + af * (phi.T @ r_prev)
         mx = c.a0 * x + c.a2 * xd + c.a3 * xdd
-        if am:
-            mx = (1.0 - am) * mx - am * xdd
         cx = c.a1 * x + c.a4 * xd + c.a5 * xdd
-        if af:
-            cx = (1.0 - af) * cx - af * xd
-        r_hat = fr + mx + two_xi_w * cx
-        if af:
-            r_hat = r_hat - af * (w2 * x)
+        if g_old is None:
+            r_hat = f + mx + two_xi_w * cx
+        else:
+            r_hat = (1.0 - af) * f - phi.T @ g_old + (1.0 - am) * mx + (1.0 - af) * two_xi_w * cx
         x_new = r_hat / k_hat
         xdd_new = c.a0 * (x_new - x) - c.a2 * xd - c.a3 * xdd
         xd_new = xd + c.a6 * xdd + c.a7 * xdd_new
@@ -380,8 +409,8 @@ def modal_varying(
         if static_correction:
             lu = spla.splu(sp.csc_matrix(m.K), permc_spec="MMD_AT_PLUS_A")
             u = u + lu.solve(m.R) - phi @ (f / w**2)
-        if r_prev is not None:
-            r_prev = m.R
+        if g_old is not None:
+            g_old = _modal_old_forces(sc, m, basis, u, v, a)
         _finite(u, t)
         out[step] = S @ u
         t3 = time.perf_counter()
