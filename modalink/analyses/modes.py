@@ -67,8 +67,8 @@ class ModalAnalysis:
         lines.append(
             f"  certificate: max residual {c.max_relative_residual:.2e}, "
             f"M-orthogonality {c.max_orthogonality_error:.2e}, Sturm count {c.sturm_count} "
-            f"({'ok' if c.sturm_ok else 'MISMATCH'}), {c.iterations} iterations, "
-            f"{c.seconds:.3f} s"
+            f"({'ok' if c.sturm_ok else 'MISMATCH'}), rounding gap {c.max_rounding_gap:.1e}, "
+            f"{c.iterations} iterations, {c.seconds:.3f} s"
         )
         lines.append(f"  DOFs {m.dofs}, massless {m.massless_dofs}")
         return "\n".join(lines)

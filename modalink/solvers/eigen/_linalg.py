@@ -23,6 +23,7 @@ __all__ = [
     "inertia_below",
     "m_orthonormalize",
     "shifted",
+    "singular_k_advice",
 ]
 
 #: Below this size the inertia is taken from a dense LDL^T directly; up to
@@ -42,6 +43,14 @@ def shifted(K: Any, M: Any, sigma: float) -> sp.csc_matrix:
     if sigma == 0.0:
         return sp.csc_matrix(K)
     return sp.csc_matrix(K - sigma * M)
+
+
+def singular_k_advice(suggested_shift: float) -> str:
+    """What to do about a singular ``K`` (shared by the backends' messages)."""
+    return (
+        "the structure has rigid-body modes or is a mechanism; to compute the rigid-body "
+        f"modes pass a negative shift, e.g. shift={suggested_shift:.3e}, or add supports"
+    )
 
 
 def factorize(A: sp.csc_matrix, *, sigma: float, suggested_shift: float) -> Any:
@@ -70,10 +79,7 @@ def factorize(A: sp.csc_matrix, *, sigma: float, suggested_shift: float) -> Any:
         When SuperLU finds ``A`` exactly singular, or for ``sigma = 0`` when the pivot
         ratio is below ``SINGULAR_PIVOT_RATIO``.
     """
-    k_singular = (
-        "the structure has rigid-body modes or is a mechanism; to compute the rigid-body "
-        f"modes pass a negative shift, e.g. shift={suggested_shift:.3e}, or add supports"
-    )
+    k_singular = singular_k_advice(suggested_shift)
     try:
         lu = spla.splu(
             A,

@@ -63,7 +63,7 @@ class ProblemInfo:
     lambda_mean
         ``mean(k_ii) / mean(m_ii)`` over the massive DOFs: a typical eigenvalue.
     zero_tolerance
-        ``1e-12 * lambda_ref``: eigenvalues with ``|lambda|`` below it count as zero
+        ``1e-14 * lambda_ref``: eigenvalues with ``|lambda|`` below it count as zero
         (rigid-body modes or mechanisms); see :func:`modalink.solvers.eigen.solve_modes`.
     """
 

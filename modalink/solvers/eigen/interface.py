@@ -389,8 +389,7 @@ def solve_modes(
         ``subspace``, ``tol`` of ARPACK / SLEPc).
     shift
         Spectral shift ``sigma``: the backends factor ``K - sigma M``. ``None``: the
-        structure is supported, ``sigma = 0`` (ARPACK / SLEPc use a tiny negative
-        ``sigma``, see :mod:`modalink.solvers.eigen.arpack`). Negative: also the rigid-body
+        structure is supported, ``sigma = 0`` (every backend). Negative: also the rigid-body
         modes (``lambda = 0``) are computed. Positive: the ``count`` modes nearest ``sigma``
         (an interior window; the Sturm check then counts the skipped modes below it).
     start
@@ -426,7 +425,7 @@ def solve_modes(
     SingularSystemError
         ``shift=None`` and ``K`` singular (rigid-body modes or a mechanism): either its
         factorization has a zero pivot or the solution contains eigenvalues
-        ``|lambda| <= 1e-12 max(k_ii / m_ii)``; ``null_vectors`` then holds those modes.
+        ``|lambda| <= 1e-14 max(k_ii / m_ii)``; ``null_vectors`` then holds those modes.
     ConvergenceError
         The iteration did not converge; ``partial`` is a :class:`Modes` of what it had.
     CertificateError

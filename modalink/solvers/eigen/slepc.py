@@ -66,7 +66,7 @@ from modalink.exceptions import (
     SingularSystemError,
 )
 from modalink.solvers.eigen import dense
-from modalink.solvers.eigen._linalg import SINGULAR_PIVOT_RATIO
+from modalink.solvers.eigen._linalg import SINGULAR_PIVOT_RATIO, singular_k_advice
 from modalink.solvers.eigen._types import FloatArray, ProblemInfo, RawSolution
 
 __all__ = ["METHODS", "OPTIONS", "available"]
@@ -78,14 +78,6 @@ METHODS: tuple[str, ...] = ("krylovschur", "subspace")
 _FACTORIZATIONS: tuple[str, ...] = ("lu", "cholesky")
 #: ``PETSC_ERR_MAT_LU_ZRPVT``: the error code of a zero pivot in a PETSc factorization.
 _ZERO_PIVOT_ERROR = 71
-
-
-def _k_singular(suggested_shift: float) -> str:
-    """What to do about a singular ``K`` (the wording of ARPACK's ``factorize``)."""
-    return (
-        "the structure has rigid-body modes or is a mechanism; to compute the rigid-body "
-        f"modes pass a negative shift, e.g. shift={suggested_shift:.3e}, or add supports"
-    )
 
 
 def _petsc_error(PETSc: Any, exc: BaseException) -> Any:
@@ -117,7 +109,7 @@ def _factor_failure(
         if sigma == 0.0:
             return SingularSystemError(
                 f"K is singular (the factorization found a zero pivot): "
-                f"{_k_singular(info.suggested_shift)}"
+                f"{singular_k_advice(info.suggested_shift)}"
             )
         return SingularSystemError(
             f"K - sigma M is singular at shift sigma={sigma!r} (sigma is an eigenvalue); "
@@ -143,7 +135,7 @@ def _check_pivots(pivots: FloatArray, info: ProblemInfo) -> None:
     if not np.all(np.isfinite(d)):
         raise SingularSystemError(
             f"K is singular (the factorization has a non-finite pivot): "
-            f"{_k_singular(info.suggested_shift)}"
+            f"{singular_k_advice(info.suggested_shift)}"
         )
     top = float(d.max())
     ratio = float(d.min() / top) if top > 0.0 else 0.0
@@ -151,7 +143,7 @@ def _check_pivots(pivots: FloatArray, info: ProblemInfo) -> None:
         raise SingularSystemError(
             f"K is numerically singular or too ill-conditioned for double precision "
             f"(smallest/largest pivot {ratio:.2e} < {SINGULAR_PIVOT_RATIO:g}): "
-            f"{_k_singular(info.suggested_shift)}"
+            f"{singular_k_advice(info.suggested_shift)}"
         )
 
 
