@@ -44,6 +44,7 @@ import math
 import sys
 import time
 import traceback
+import warnings
 from collections import defaultdict
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
@@ -166,6 +167,7 @@ def run_backend(
                 run.solve, run.certify = cert.seconds, cert.certify_seconds
                 run.iterations = cert.iterations
                 run.max_residual = cert.max_relative_residual
+                run.sturm_ok = cert.sturm_ok
                 run.freqs = [float(f) for f in partial.frequencies_hz]
             return run
         wall = time.perf_counter() - t0
@@ -369,7 +371,11 @@ def profile_backend(
             stack.enter_context(_patched(obj, name, value))
         t0 = time.perf_counter()
         with clock.section("other"):
-            modes = modalink.solve_modes(K, M, count, solver=backend, shift=shift)
+            with warnings.catch_warnings():  # a failed certificate is reported, not raised
+                warnings.simplefilter("ignore", RuntimeWarning)
+                modes = modalink.solve_modes(
+                    K, M, count, solver=backend, shift=shift, on_failure="warn"
+                )
         total = time.perf_counter() - t0
     cert = modes.certificate
     parts = {
@@ -558,11 +564,8 @@ def print_summary(sizes: list[Size], counts: list[int], peers_wanted: bool) -> N
                     cell = _fmt(r.solve)
                 cells.append(f"{cell:>11}")
             sub, arp = runs.get("subspace"), runs.get("arpack")
-            ratio = (
-                sub.solve / arp.solve
-                if sub and arp and not sub.error and not arp.error
-                else math.nan
-            )
+            both = sub is not None and arp is not None and _timed(sub) and _timed(arp)
+            ratio = sub.solve / arp.solve if both and sub and arp else math.nan
             ex, dg = _peer(size, count, "exact"), _peer(size, count, "diagonal")
             good = [r for r in runs.values() if not r.error and r.passed]
             best = min(good, key=lambda r: r.solve) if good else None
@@ -592,12 +595,12 @@ def print_summary(sizes: list[Size], counts: list[int], peers_wanted: bool) -> N
     for count in counts:
         runs = {r.backend: r for r in largest.runs if r.count == count}
         sub, arp = runs.get("subspace"), runs.get("arpack")
-        if sub and arp and not sub.error and not arp.error:
+        if sub and arp and _timed(sub) and _timed(arp):
             ratio = sub.solve / arp.solve
             verdict = "MET" if ratio <= TARGET_SUBSPACE_OVER_ARPACK else "MISSED"
             print(
                 f"  target subspace <= {TARGET_SUBSPACE_OVER_ARPACK:g}x ARPACK at {largest.dofs} "
-                f"DOFs, {count} modes: {ratio:.2f}x -> {verdict}"
+                f"DOFs, {count} modes: {ratio:.2f}x -> {verdict}" + _uncertified(sub, arp)
             )
     if not peers_wanted:
         return
@@ -606,6 +609,7 @@ def print_summary(sizes: list[Size], counts: list[int], peers_wanted: bool) -> N
             runs = {r.backend: r for r in size.runs if r.count == count}
             dg = _peer(size, count, "diagonal")
             good = [r for r in runs.values() if not r.error and r.passed]
+            good = good or [r for r in runs.values() if _timed(r) and r.backend != "dense"]
             if dg and good:
                 best = min(good, key=lambda r: r.solve)
                 verdict = "MET" if best.solve < dg.seconds else "MISSED"
@@ -613,11 +617,24 @@ def print_summary(sizes: list[Size], counts: list[int], peers_wanted: bool) -> N
                     f"  target best backend faster than OpenSeesPy at {size.dofs} DOFs, {count} "
                     f"modes: {best.backend} {best.solve:.3f} s (solve; +certify "
                     f"{best.solve + best.certify:.3f} s) vs OpenSeesPy {dg.seconds:.3f} s -> "
-                    f"{verdict}"
+                    f"{verdict}" + _uncertified(best)
                 )
 
 
 _BACKENDS: list[str] = []
+
+
+def _timed(run: Run) -> bool:
+    """The run finished its solve (certified, or its certificate failed with a result)."""
+    return not math.isnan(run.solve)
+
+
+def _uncertified(*runs: Run) -> str:
+    """A remark when a timed run's certificate failed (e.g. the rounding check at 1e5)."""
+    failed = [r.backend for r in runs if not r.passed]
+    if not failed:
+        return ""
+    return f" (timing only: the certificate of {', '.join(failed)} failed, see the table above)"
 
 
 # --------------------------------------------------------------------------------------------

@@ -7,17 +7,24 @@ Bathe, *Finite Element Procedures*, 2nd ed. (2014), §11.6 "The subspace iterati
    smallest ``k_ii / m_ii`` and a random vector (from ``rng``); a warm-start basis (e.g.
    the modes at the previous crank position) takes the first columns.
 2. Per iteration ``k``: solve ``(K - sigma M) Xbar = M X_k`` with the factorization computed
-   once; M-orthonormalize ``Xbar`` (dropping directions of negligible M-norm, which appear
-   when a start vector lies in the null space of a singular ``M``, and refilling with
-   ``(K - sigma M)^{-1} M r`` for random ``r``); solve the projected pair
-   ``(Kq, Mq) = (Xbar^T K Xbar, Xbar^T M Xbar)`` with ``scipy.linalg.eigh``;
-   ``X_{k+1} = Xbar Q``.
-3. Converged when the relative change of all ``p`` wanted Ritz values is below
-   ``tolerance`` (Bathe's criterion) *and* their relative residuals are below
-   ``residual_tolerance`` (default 1e-9, a tenth of the certificate's threshold; an
-   eigenvalue converges quadratically faster than its vector, so Bathe's criterion alone
-   leaves residuals near ``sqrt(tolerance)``). If the residuals stagnate above it (rounding
-   limit of ill-conditioned models) the iteration stops and the certificate decides.
+   once, and solve the projected pair ``(Kq, Mq) = (Xbar^T K Xbar, Xbar^T M Xbar)``;
+   ``X_{k+1} = Xbar Q``. As in Bathe's algorithm, ``Kq`` is formed as ``Xbar^T (M X_k)``
+   (``+ sigma Mq``): no product with ``K``, whose products lose digits to cancellation on
+   fine meshes, and one sparse product fewer. The Ritz pairs come from a ``q x q``
+   diagonalization of ``Mq`` (columns scaled to unit M-norm); only when ``Xbar`` has lost
+   rank (a start vector in the null space of a singular ``M``, or directions merging when
+   the wanted spectrum is very wide) is it M-orthonormalized in ``n`` dimensions and
+   refilled with ``(K - sigma M)^{-1} M r`` for random ``r``.
+3. Converged when the relative change of a wanted Ritz value is below ``tolerance``
+   (Bathe's criterion) *and* its relative residual is below ``residual_tolerance`` (default
+   1e-9, a tenth of the certificate's threshold; an eigenvalue converges quadratically faster
+   than its vector, so Bathe's criterion alone leaves residuals near ``sqrt(tolerance)``).
+   The residuals come from the same identity, ``K X = (M X_k + sigma M Xbar) Q``. Converged
+   pairs are **locked**: removed from the iteration (the active block is kept M-orthogonal to
+   them), so later iterations solve fewer columns: on the paper linkage at 1e5 DOFs and 50
+   modes, 450 column solves in 15 iterations instead of 58 x 15 = 870. If the residuals
+   stagnate above the tolerance (rounding limit of ill-conditioned models) the iteration
+   stops and the certificate decides.
 
 With ``sigma = 0`` (no shift) the lowest modes are found; with a negative shift also the
 rigid-body modes; with a positive shift the modes nearest it (an interior window: then the
