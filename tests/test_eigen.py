@@ -243,6 +243,9 @@ def test_positive_shift_window(backend: Any) -> None:
     np.testing.assert_allclose(modes.eigenvalues, nearest, rtol=1e-9)
     assert modes.certificate.passed
     assert modes.certificate.skipped_below == 9  # lam_all[9..12] are the window
+    # the rounding check needs every mode above the shift; here it says why it did not run
+    assert "interior window" in modes.certificate.rounding_note
+    assert modes.certificate.max_rounding_gap == 0.0
 
 
 def test_lumped_statically_condensed_frequencies() -> None:

@@ -571,7 +571,11 @@ def certify(
         rounding_note = "not checked: K - sigma M could not be factored"
     else:
         gaps = rounding_gaps(M, lam, Phi, operator, operator_shift)
-        rounding_note = "" if np.isfinite(gaps).any() or not lam.size else "no mode above sigma"
+        rounding_note = (
+            ""
+            if np.isfinite(gaps).any() or not lam.size
+            else "not checked: modes on both sides of the shift (an interior window)"
+        )
     max_gap = float(np.nanmax(gaps)) if np.isfinite(gaps).any() else 0.0
     if not max_gap <= ROUNDING_THRESHOLD:
         worst = int(np.nanargmax(gaps))

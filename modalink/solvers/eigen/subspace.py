@@ -296,7 +296,7 @@ def _solve(
     X_act = X[:, :0]
 
     def result(iterations: int) -> RawSolution:
-        need = count - nl
+        need = min(count - nl, lam.size)
         return RawSolution(
             np.concatenate([locked_lam[:nl], lam[:need]]),
             np.column_stack([locked[:, :nl], X_act[:, :need]]),
@@ -322,7 +322,7 @@ def _solve(
         if sigma != 0.0:
             KZ = KZ + sigma * MZ
         # Z^T K Z from Z^T M X: no cancellation (on fine meshes K z loses most of its digits
-        # to rounding, which would spoil the Ritz values; Bathe, FEP §11.6.3, eq. 11.119)
+        # to rounding, which would spoil the Ritz values; Bathe, FEP §11.6)
         lam, Qv = _rayleigh_ritz(Z, MZ, KZ)
         if lam.size < Z.shape[1]:
             # rank-deficient block (a start vector in the null space of a singular M, or
