@@ -122,7 +122,8 @@ def _modes(result: RunResult, files: dict[str, Path]) -> str:
         + f"<p>Certificate ({_e(m.modes.solver)}): max relative residual "
         f"{c.max_relative_residual:.2e}, M-orthogonality {c.max_orthogonality_error:.2e}, "
         f"Sturm count {c.sturm_count} ({'ok' if c.sturm_ok else 'MISMATCH'}), "
-        f"{c.iterations} iterations.</p>" + extra
+        f"rounding gap {c.max_rounding_gap:.1e} (the digits double precision leaves; "
+        f"threshold {c.rounding_threshold:g}), {c.iterations} iterations.</p>" + extra
     )
 
 
