@@ -238,3 +238,23 @@ def test_no_options_left_after_success(clamped: Any) -> None:
     solve_modes(clamped.K, clamped.M, 3, solver="slepc")
     solve_modes(clamped.K, clamped.M, 3, solver="slepc", backend_options={"method": "subspace"})
     assert leftover_options() == []
+
+
+def _sprung_free_beam(spring: float) -> tuple[sp.csr_matrix, Any]:
+    """The free beam held at node 1 by six grounded springs of ``spring * max(k_ii)``."""
+    _, mats = free_beam()
+    K = sp.csr_matrix(mats.K)
+    scale = float(K.diagonal().max())
+    springs = np.r_[np.full(6, spring * scale), np.zeros(K.shape[0] - 6)]
+    return sp.csr_matrix(K + sp.diags(springs)), mats.M
+
+
+def test_default_factorization_is_cholesky_near_singular() -> None:
+    # Springs of 1e-10: pivot ratio ~1e-10 passes the singularity test, lambda_8 / lambda_1
+    # ~1e7. PETSc's LU at sigma = 0 left residuals of 8e-9 to 5e-6 on the upper modes over 8
+    # seeds (measured when the default was LU); Cholesky of the positive definite K ~1e-11.
+    K, M = _sprung_free_beam(1e-10)
+    for seed in range(4):
+        modes = solve_modes(K, M, 8, solver="slepc", rng=seed)
+        assert modes.certificate.passed, modes.certificate.failures
+        assert modes.certificate.max_relative_residual < 1e-9

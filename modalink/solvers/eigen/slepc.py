@@ -42,8 +42,11 @@ eigenvalue"); ARPACK has no pivot-ratio test there either.
 With ``sigma = 0`` the transformed spectrum ``1 / lambda`` spreads as ``lambda_count /
 lambda_1``. For a nearly singular ``K`` that passes the test (e.g. a free beam held by
 springs of 1e-10 of its stiffness: pivot ratio ~1e-10, ``lambda_8 / lambda_1`` ~1e7) the LU
-path returns the upper modes with relative residuals ~1e-7, which the certificate rejects;
-``factorization="cholesky"`` (residuals ~1e-11 there) or a negative ``shift`` avoids it.
+path returns the upper modes with relative residuals ~1e-7, which the certificate rejects,
+while Cholesky gives ~1e-11 there. So the default ``factorization="auto"`` is Cholesky for
+``sigma <= 0`` (``K - sigma M`` positive semi-definite; the same speed as LU on the refined
+paper linkage, 0.17-0.19 s against 0.20-0.25 s at 1e4 DOFs, 2.9-3.1 s for both at 1e5) and LU
+for a positive shift (an indefinite ``K - sigma M``).
 
 petsc4py / slepc4py are imported inside :func:`_solve` (a missing extra raises
 :class:`~modalink.exceptions.BackendMissingError`), initialized with an empty argument list
@@ -215,11 +218,11 @@ def _options(options: dict[str, Any], count: int, info: ProblemInfo) -> tuple[st
     method = options.get("method", "krylovschur")
     if method not in METHODS:
         raise InputError(f"unknown slepc method {method!r}, should be one of {', '.join(METHODS)}")
-    factorization = options.get("factorization", "lu")
-    if factorization not in _FACTORIZATIONS:
+    factorization = options.get("factorization", "auto")
+    if factorization not in (*_FACTORIZATIONS, "auto"):
         raise InputError(
             f"unknown slepc factorization {factorization!r}, should be one of "
-            f"{', '.join(_FACTORIZATIONS)}"
+            f"{', '.join(_FACTORIZATIONS)} or 'auto'"
         )
     ncv = options.get("ncv")
     if ncv is not None:
@@ -279,6 +282,8 @@ def _solve(
     PETSc, SLEPc = _import()
     n = info.n
     sigma = 0.0 if shift is None else float(shift)
+    if factorization == "auto":  # K - sigma M is positive (semi)definite for sigma <= 0
+        factorization = "cholesky" if sigma <= 0.0 else "lu"
     prefix = f"modalink_{uuid.uuid4().hex[:16]}_"
     opts = PETSc.Options()
     settings = {
