@@ -62,6 +62,26 @@ def test_fixed_frame_modal_all_modes_equals_direct(frame):
     assert np.abs(direct.series["3.uz"]).max() > 0  # the step load moves the frame
 
 
+@pytest.mark.parametrize(
+    ("integrator", "extra"), [("hht", {"alpha": -0.1}), ("generalized-alpha", {"rho_inf": 0.5})]
+)
+def test_fixed_frame_modal_follows_the_chosen_integrator(frame, integrator, extra):
+    # The modal equations step with the integrator the scene asks for, so with every mode the
+    # two paths again solve the same discrete equations (the recurrence is linear and the
+    # Rayleigh damping diagonal in the modes; Bathe, FEP §9.3).
+    req = with_transient(frame, integrator=integrator, **extra)
+    direct = simulate(frame, "direct", request=req)
+    req_all = with_transient(
+        frame, integrator=integrator, modal={"count": "all", "static_correction": False}, **extra
+    )
+    modal = simulate(frame, "modal", request=req_all)
+    assert modal.integrator == integrator
+    assert modal.parameters == direct.parameters
+    assert rel_error(modal, direct) < 1e-10
+    newmark = simulate(frame, "direct")
+    assert rel_error(newmark, direct) > 1e-6  # and the integrator does matter here
+
+
 def test_moving_linkage_modal_all_modes_equals_direct(paper):
     # KED: the matrices change every step; the modal path follows the basis of the current
     # configuration. With every mode both paths solve the same equations.

@@ -289,7 +289,8 @@ def simulate(
             hist_t, hist_u, seconds, modes_used, params, timings = _fixed(
                 config0, mats0, req, chosen, damping, S, n_steps, start_kind
             )
-            integrator = req.integrator if chosen == "direct" else "newmark"
+            exact = chosen == "modal" and req.modal.integration == "exact"
+            integrator = "exact" if exact else req.integrator
         else:
             hist_t, hist_u, seconds, modes_used, params, timings = _moving(
                 scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind
@@ -357,17 +358,18 @@ def _fixed(
     t0 = time.perf_counter()
     phi, w = _modes(K, M, count, None)
     t_modes = time.perf_counter() - t0
+    stepper = integrator_from(req)  # the modal equations step with the chosen integrator
     modal = ModalSuperposition(
         phi,
         w,
         damping.ratios(w),
         integration=req.modal.integration,
         static_correction=req.modal.static_correction,
-        newmark=Newmark(beta=req.beta, gamma=req.gamma),
+        newmark=stepper,
     )
     system = LinearSystem(K=K, M=M, C=None, load=load)
     hist = modal.solve(system, u0, v0, req.dt, n_steps, outputs=S)
-    params = {"beta": req.beta, "gamma": req.gamma}
+    params = dict(stepper.parameters())
     return hist.t, hist.u, hist.seconds + t_modes, count, params, {"modes": t_modes}
 
 
