@@ -3,7 +3,7 @@
 One entry point, :func:`solve_modes`, with the backends ``"subspace"`` (Bathe-Wilson
 subspace iteration), ``"arpack"`` (scipy ``eigsh``), ``"slepc"`` (slepc4py, optional extra)
 and ``"dense"`` (LAPACK, reference for small models). Every result is a :class:`Modes` with
-a :class:`Certificate` (residuals, M-orthogonality, Sturm count). Modal quantities:
+a :class:`Certificate` (residuals, M-orthogonality, Sturm count, rounding check). Modal quantities:
 :func:`participation` and :func:`mac`.
 """
 

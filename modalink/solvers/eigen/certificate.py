@@ -10,7 +10,11 @@ eigenpairs; this module turns them into M-orthonormal, ascending, sign-normalize
 * the M-orthogonality error ``max |Phi^T M Phi - I|``,
 * the **Sturm count**: the number of eigenvalues below a bound ``sigma_s`` just above the
   highest returned eigenvalue, from the inertia of ``K - sigma_s M``, which must equal the
-  number of returned modes below ``sigma_s`` (no mode was skipped).
+  number of returned modes below ``sigma_s`` (no mode was skipped),
+* the **rounding check**: the gap between each eigenvalue and its flexibility Rayleigh
+  quotient (:func:`rounding_gaps`), which shows when the model is too ill-conditioned (too
+  fine a mesh, too stiff a part) for double precision to resolve the eigenvalue, something
+  the residuals cannot see.
 
 Choice of the Sturm bound
 -------------------------

@@ -62,7 +62,7 @@ class Modes:
     shapes
         M-orthonormal mode shapes ``(n, count)``, largest-magnitude component positive.
     certificate
-        The checks (residuals, M-orthogonality, Sturm count) and run data.
+        The checks (residuals, M-orthogonality, Sturm count, rounding check) and run data.
     massless_dofs
         Number of massless DOFs (zero rows of ``M``).
     dofs
