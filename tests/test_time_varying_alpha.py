@@ -13,7 +13,6 @@ References used below:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from test_time_support import chain, modes, sdof
+from test_transient import rel_error, with_transient
 
 from modalink.analyses.transient import simulate
 from modalink.exceptions import InputError
@@ -185,19 +185,6 @@ def test_hht_sdof_amplitude_decay_per_cycle_is_the_closed_form(Omega: float) -> 
 
 
 # ------------------------------------------------------------------ (b), (d) the paper linkage
-
-
-def with_transient(scene, **kw):
-    req = scene.analysis.transient
-    modal = kw.pop("modal", {})
-    return dataclasses.replace(req, modal=dataclasses.replace(req.modal, **modal), **kw)
-
-
-def rel_error(a, b) -> float:
-    """max |a - b| over the series, relative to the peak of b."""
-    return max(
-        np.abs(a.series[k] - b.series[k]).max() / np.abs(b.series[k]).max() for k in b.series
-    )
 
 
 @pytest.fixture(scope="module")
