@@ -571,7 +571,11 @@ class TimeIntegrator(ABC):
 
     def _states(self, raw: RawStates, dt: float) -> Iterator[State]:
         for k, (u, v, a) in enumerate(_guarded(raw)):
-            if not (np.isfinite(u).all() and np.isfinite(v).all() and np.isfinite(a).all()):
+            # a NaN or inf anywhere makes the sum non-finite (three reductions, no temporaries);
+            # only then are the entries checked one by one (the sum may also overflow)
+            if not math.isfinite(float(u.sum()) + float(v.sum()) + float(a.sum())) and not (
+                np.isfinite(u).all() and np.isfinite(v).all() and np.isfinite(a).all()
+            ):
                 raise NumericalError(
                     f"{self!r}: the state became non-finite at step {k} (t = {k * dt!r} s)"
                 )
