@@ -205,11 +205,13 @@ def _old_forces(
 
 
 def _modal_old_forces(
-    sc: _Scheme, m: StepMatrices, basis: ModalBasis, u: FloatArray, v: FloatArray, a: FloatArray
+    sc: _Scheme, m: StepMatrices, basis: ModalBasis, x: FloatArray, xd: FloatArray, xdd: FloatArray
 ) -> FloatArray:
-    """:func:`_old_forces` of the modal model: ``K Φ x = M Φ ω² x``, damping ``2ξω`` per mode."""
+    """:func:`_old_forces` of the modal model from the modal coordinates of the state.
+
+    ``K Φ x = M Φ ω² x`` and the damping is ``2ξω`` per mode.
+    """
     phi, w = basis.shapes, basis.omegas
-    x, xd, xdd = (phi.T @ (m.M @ y) for y in (u, v, a))
     inner = sc.alpha_f * (w**2 * x + 2.0 * basis.xi * w * xd) + sc.alpha_m * xdd
     return np.asarray(m.M @ (phi @ inner) - sc.alpha_f * m.R)
 
@@ -375,7 +377,8 @@ def modal_varying(
     if m0 is not None:
         # the t = 0 share in the modal model's own terms (its damping is modal)
         basis = modes_at(m0, None)
-        g_old = _modal_old_forces(sc, m0, basis, u, v, a)
+        x0, xd0, xdd0 = (basis.shapes.T @ (m0.M @ y) for y in (u, v, a))
+        g_old = _modal_old_forces(sc, m0, basis, x0, xd0, xdd0)
     k = 0
     for step in range(1, n_steps + 1):
         t = step * dt
@@ -410,7 +413,9 @@ def modal_varying(
             lu = spla.splu(sp.csc_matrix(m.K), permc_spec="MMD_AT_PLUS_A")
             u = u + lu.solve(m.R) - phi @ (f / w**2)
         if g_old is not None:
-            g_old = _modal_old_forces(sc, m, basis, u, v, a)
+            # the new state's coordinates in this basis are x_new etc. (the static correction
+            # is M-orthogonal to the modes: Φᵀ M (K⁻¹ R − Φ Ω⁻² Φᵀ R) = 0)
+            g_old = _modal_old_forces(sc, m, basis, x_new, xd_new, xdd_new)
         _finite(u, t)
         out[step] = S @ u
         t3 = time.perf_counter()
