@@ -214,6 +214,17 @@ def _aij(PETSc: Any, A: Any) -> Any:
     return mat
 
 
+def _vecs(PETSc: Any, A: Any, X: FloatArray, objects: list[Any]) -> list[Any]:
+    """The columns of ``X`` as PETSc vectors of ``A``'s layout (registered in ``objects``)."""
+    out: list[Any] = []
+    for j in range(X.shape[1]):
+        v = A.createVecRight()
+        v.setArray(np.ascontiguousarray(X[:, j], dtype=PETSc.ScalarType))
+        out.append(v)
+        objects.append(v)
+    return out
+
+
 def _options(options: dict[str, Any], count: int, info: ProblemInfo) -> tuple[str, int | None, str]:
     method = options.get("method", "krylovschur")
     if method not in METHODS:
@@ -319,21 +330,9 @@ def _solve(
         st.setShift(sigma)
         eps.setFromOptions()
         space = start if start is not None else rng.standard_normal((n, 1))
-        init: list[Any] = []
-        for j in range(space.shape[1]):
-            v = A.createVecRight()
-            v.setArray(np.ascontiguousarray(space[:, j], dtype=PETSc.ScalarType))
-            init.append(v)
-            objects.append(v)
-        eps.setInitialSpace(init)
+        eps.setInitialSpace(_vecs(PETSc, A, space, objects))
         if deflate is not None:
-            defl: list[Any] = []
-            for j in range(deflate.shape[1]):
-                v = A.createVecRight()
-                v.setArray(np.ascontiguousarray(deflate[:, j], dtype=PETSc.ScalarType))
-                defl.append(v)
-                objects.append(v)
-            eps.setDeflationSpace(defl)
+            eps.setDeflationSpace(_vecs(PETSc, A, deflate, objects))
         try:
             eps.setUp()  # the factorization of K - sigma M
         except (PETSc.Error, SystemError) as exc:
