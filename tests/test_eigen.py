@@ -1,12 +1,23 @@
 """Property suite of solve_modes over every backend, and the hard cases.
 
-Reference values are computed independently in this file with ``scipy.linalg.eigh`` on the
-dense (statically condensed, where M is singular) matrices, unless a comment names another
-source.
+Reference eigenvalues are certified in this file, independently of every backend: a dense
+``scipy.linalg.eigh`` of the (statically condensed, where M is singular) pencil seeds them, and
+bisection on Sturm counts computed in 50-digit arithmetic (:mod:`modalink.validation.inertia`)
+brackets each one to 1e-13 relative. ``eigh`` alone is not accurate enough for that role: its
+absolute error is about eps * lambda_max, i.e. 1.4e-9 relative on the lowest mode of the
+40-element lumped cantilever (lambda_max / lambda_1 ~ 1e7), and it rounds differently on
+different BLAS kernels. Reference vectors are ``eigh``'s. A comment names any other source.
+
+Tolerances: against the certified values, the backends' eigenvalues must agree to
+:data:`BACKEND_RTOL`. They converge to a relative eigenvalue tolerance of 1e-10 (the default
+``tolerance``) and their rounding error on these pencils was measured at 3e-11 at most (the
+subspace backend on the lumped cantilever; ARPACK 1.5e-12); 1e-9 leaves a factor of 30 for
+other BLAS kernels while still catching a wrong or missed mode (relative gaps here >= 1e-3).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import warnings
 from collections.abc import Callable
@@ -29,6 +40,7 @@ from modalink.solvers import Certificate, Modes, solve_modes
 from modalink.solvers.eigen import certify, mac, normalize
 from modalink.solvers.eigen import subspace as subspace_backend
 from modalink.solvers.eigen._linalg import inertia_below
+from modalink.validation.inertia import certified_eigenvalues
 from modalink.validation.mikota import mikota_eigenvalues, mikota_pair
 
 BACKENDS = [
@@ -37,6 +49,11 @@ BACKENDS = [
     "dense",
     pytest.param("slepc", marks=pytest.mark.slepc),
 ]
+
+#: Half-width of the certified reference brackets, relative (see the module docstring).
+REFERENCE_RTOL = 1e-13
+#: What the backends must deliver against the certified reference (see the module docstring).
+BACKEND_RTOL = 1e-9
 
 
 # --------------------------------------------------------------------------- problems
@@ -104,8 +121,21 @@ def free_chain(n: int = 60, seed: int = 5) -> tuple[sp.csr_matrix, sp.csr_matrix
 
 
 def reference(K: Any, M: Any, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest finite eigenpairs by dense eigh of the statically condensed pencil."""
-    Kd, Md = K.toarray(), M.toarray()
+    """Lowest finite eigenpairs: certified eigenvalues, ``eigh`` vectors (module docstring)."""
+    Kd, Md = np.asarray(sp.csr_matrix(K).toarray()), np.asarray(sp.csr_matrix(M).toarray())
+    key = hashlib.sha256(Kd.tobytes() + Md.tobytes() + str((Kd.shape, count)).encode()).hexdigest()
+    if key not in _REFERENCES:
+        _REFERENCES[key] = _certified_reference(Kd, Md, count)
+    lam, vec = _REFERENCES[key]
+    return lam.copy(), vec.copy()
+
+
+_REFERENCES: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # certification costs ~1 s: once each
+
+
+def _certified_reference(
+    Kd: np.ndarray, Md: np.ndarray, count: int
+) -> tuple[np.ndarray, np.ndarray]:
     zero = np.all(Md == 0.0, axis=1)
     mass = ~zero
     if zero.any():
@@ -115,9 +145,14 @@ def reference(K: Any, M: Any, count: int) -> tuple[np.ndarray, np.ndarray]:
         vec = np.zeros((Kd.shape[0], count))
         vec[mass] = vm
         vec[zero] = -T @ vm
-        return lam, vec
-    lam, vec = scipy.linalg.eigh(Kd, Md, subset_by_index=[0, count - 1])
-    return lam, vec
+    else:
+        lam, vec = scipy.linalg.eigh(Kd, Md, subset_by_index=[0, count - 1])
+    # brackets on the original pencil (the massless DOFs' infinite eigenvalues never count);
+    # a zero (rigid-body) eigenvalue gets an absolute half-width relative to the largest one
+    floor = 1e-3 * REFERENCE_RTOL * float(np.max(np.abs(lam)))
+    certified, half = certified_eigenvalues(Kd, Md, lam, rtol=REFERENCE_RTOL, atol=floor)
+    assert np.all(half <= REFERENCE_RTOL * np.abs(certified) + floor)
+    return certified, vec
 
 
 Pencil = tuple[sp.csr_matrix, sp.csr_matrix]
@@ -158,9 +193,9 @@ def test_properties_against_dense_reference(backend: Any, problem: str) -> None:
     # two more reference pairs: a cluster cut by ``count`` is compared as a whole eigenspace
     lam_ext, vec_ext = reference(K, M, count + 2)
     lam_ref = lam_ext[:count]
-    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=BACKEND_RTOL, atol=0.0)
     np.testing.assert_allclose(
-        modes.frequencies_hz, np.sqrt(lam_ref) / (2 * np.pi), rtol=1e-9, atol=0.0
+        modes.frequencies_hz, np.sqrt(lam_ref) / (2 * np.pi), rtol=BACKEND_RTOL, atol=0.0
     )
     groups = [g for g in clusters(lam_ext) if g[0] < count]
     M_mac = mac(modes.shapes, vec_ext, M)
@@ -204,7 +239,7 @@ def test_repeated_eigenvalue_split_by_count(backend: Any) -> None:
     modes = solve_modes(K, M, 2, solver=backend)
     lam_ref, _ = reference(K, M, 3)
     assert lam_ref[1] == pytest.approx(lam_ref[2], rel=1e-12)
-    np.testing.assert_allclose(modes.eigenvalues, lam_ref[:2], rtol=1e-9)
+    np.testing.assert_allclose(modes.eigenvalues, lam_ref[:2], rtol=BACKEND_RTOL)
     cert = modes.certificate
     assert cert.sturm_ok
     assert "splits a repeated eigenvalue" in cert.sturm_note
@@ -220,8 +255,8 @@ def test_rigid_body_modes_with_negative_shift(backend: Any) -> None:
     # the rigid-body mode is the uniform translation, M-normalized: 1/sqrt(total mass)
     total = M.sum()
     np.testing.assert_allclose(modes.shapes[:, 0], 1.0 / np.sqrt(total), rtol=1e-6)
-    lam_ref = scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True)[:4]
-    np.testing.assert_allclose(modes.eigenvalues[1:], lam_ref[1:], rtol=1e-9)
+    lam_ref = reference(K, M, 4)[0]
+    np.testing.assert_allclose(modes.eigenvalues[1:], lam_ref[1:], rtol=BACKEND_RTOL)
     # the Sturm count includes the ~0 eigenvalue
     assert modes.certificate.sturm_count == 4
 
@@ -236,11 +271,11 @@ def test_rigid_body_modes_without_shift_raise(backend: Any) -> None:
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_positive_shift_window(backend: Any) -> None:
     K, M = chain(80)
-    lam_all = scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True)
+    lam_all = reference(K, M, 16)[0]  # the window and its neighbours
     sigma = 0.5 * (lam_all[10] + lam_all[11])
     modes = solve_modes(K, M, 4, solver=backend, shift=sigma)
     nearest = np.sort(lam_all[np.argsort(np.abs(lam_all - sigma))[:4]])
-    np.testing.assert_allclose(modes.eigenvalues, nearest, rtol=1e-9)
+    np.testing.assert_allclose(modes.eigenvalues, nearest, rtol=BACKEND_RTOL)
     assert modes.certificate.passed
     assert modes.certificate.skipped_below == 9  # lam_all[9..12] are the window
     # the rounding check needs every mode above the shift; here it says why it did not run
@@ -249,17 +284,12 @@ def test_positive_shift_window(backend: Any) -> None:
 
 
 def test_lumped_statically_condensed_frequencies() -> None:
-    # finite frequencies = dense solve of (K_mm - K_m0 K_00^-1 K_0m, M_mm), written out here
+    # finite frequencies = those of (K_mm - K_m0 K_00^-1 K_0m, M_mm): certified reference
     K, M = lumped_cantilever(30)
-    Kd = K.toarray()
     th = np.arange(1, K.shape[0], 2)
-    w = np.arange(0, K.shape[0], 2)
-    S = Kd[np.ix_(w, w)] - Kd[np.ix_(w, th)] @ np.linalg.solve(
-        Kd[np.ix_(th, th)], Kd[np.ix_(th, w)]
-    )
-    lam_ref = scipy.linalg.eigh(S, M.toarray()[np.ix_(w, w)], eigvals_only=True)
+    lam_ref = reference(K, M, 30)[0]
     modes = solve_modes(K, M, 30, solver="subspace")  # the whole finite spectrum
-    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=1e-9)
+    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=BACKEND_RTOL)
     assert modes.massless_dofs == 30
     np.testing.assert_array_equal(modes.massless_index, th)
     # Euler-Bernoulli cantilever: omega_1 = 1.875104^2 sqrt(EI / rho A L^4)
@@ -275,7 +305,7 @@ def test_start_vector_in_mass_null_space_is_dropped() -> None:
     start[3, 1] = 1.0
     modes = solve_modes(K, M, 4, solver="subspace", start=start)
     lam_ref, _ = reference(K, M, 4)
-    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=1e-9)
+    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=BACKEND_RTOL)
 
 
 # --------------------------------------------------------------------------- Sturm check
@@ -364,7 +394,7 @@ def test_missed_mode_is_repaired_by_a_deflated_pass(monkeypatch: pytest.MonkeyPa
     assert calls == [False, True]  # the repair pass was deflated against the found modes
     assert modes.certificate.passed
     assert modes.certificate.deflation_passes == 1
-    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=1e-9)
+    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=BACKEND_RTOL)
 
 
 def test_residual_failure_detected() -> None:
@@ -559,7 +589,7 @@ def test_slepc_methods(method: str) -> None:
     K, M = lumped_cantilever(40)
     modes = solve_modes(K, M, 6, solver="slepc", backend_options={"method": method})
     assert modes.certificate.backend == f"slepc:{method}"
-    np.testing.assert_allclose(modes.eigenvalues, reference(K, M, 6)[0], rtol=1e-9)
+    np.testing.assert_allclose(modes.eigenvalues, reference(K, M, 6)[0], rtol=BACKEND_RTOL)
 
 
 @pytest.mark.slepc
@@ -607,7 +637,7 @@ def test_sturm_check_catches_a_duplicated_mode() -> None:
 def test_whole_finite_spectrum(backend: Any) -> None:
     K, M = lumped_cantilever(6)  # 12 DOFs, 6 finite eigenvalues
     modes = solve_modes(K, M, 6, solver=backend)
-    np.testing.assert_allclose(modes.eigenvalues, reference(K, M, 6)[0], rtol=1e-9)
+    np.testing.assert_allclose(modes.eigenvalues, reference(K, M, 6)[0], rtol=BACKEND_RTOL)
     assert modes.certificate.sturm_count == 6
     if backend in ("arpack", "slepc"):  # no room for a Krylov basis: dense fallback
         assert modes.certificate.backend == f"{backend}:dense-fallback"
