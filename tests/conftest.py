@@ -1,10 +1,22 @@
-"""Shared pytest configuration: skip ``@pytest.mark.slepc`` tests without the slepc extra."""
+"""Shared pytest configuration: Hypothesis profiles; skip ``@pytest.mark.slepc`` without the extra.
+
+Hypothesis runs derandomized by default (profile ``repeatable``: the same examples on every
+machine and every run, so the README's test command cannot fail by chance on a user's first
+try, and CI is reproducible). ``HYPOTHESIS_PROFILE=explore python -m pytest`` draws new random
+examples, for developers hunting counterexamples.
+"""
 
 from __future__ import annotations
 
 import importlib.util
+import os
 
 import pytest
+from hypothesis import settings
+
+settings.register_profile("repeatable", derandomize=True, database=None, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 def slepc_available() -> bool:
