@@ -32,6 +32,7 @@ th { background: #f3f3f3; } td.l, th.l { text-align: left; }
 img { max-width: 100%; border: 1px solid #ddd; margin: .5em 0; }
 .note { background: #f7f7f2; border-left: 4px solid #b9b37a; padding: .5em .9em; }
 code { background: #f3f3f3; padding: 0 .2em; }
+blockquote { border-left: 4px solid #ccc; margin: 1em 0; padding: 0 1em; color: #444; }
 """
 
 
@@ -91,11 +92,50 @@ def _model(scene: Scene, result: RunResult) -> str:
         + mech
         + f"<details><summary>{len(s.constraints)} constraints at θ0</summary><ul>{cons}</ul>"
         "</details>"
-        + '<p class="note">Geometry: where the source paper is silent (its Fig. 1 is lost) the '
-        "scene follows the reconstruction in <code>shared/paper/NOTES.md</code> §2 (node "
-        "coordinates, bodies, joints, damping 2 % on modes 1 and 2, Newmark average "
-        "acceleration). Every figure states the model assumptions.</p>"
+        + f'<p class="note">Model assumptions of this scene: {_e(s.assumptions)}; damping: '
+        f"{_e(s.damping)}.{_e(_integration(scene))}</p>"
     )
+
+
+def _integration(scene: Scene) -> str:
+    """The time integration the scene configures, in words (``""`` when it asks for none)."""
+    req = scene.analysis.transient
+    if req is None:
+        return ""
+    if req.integrator == "newmark":
+        method = f"Newmark, γ = {req.gamma:g}, β = {req.beta:g}"
+        if req.gamma == 0.5 and req.beta == 0.25:
+            method += " (average acceleration)"
+    elif req.integrator == "hht":
+        method = f"HHT-α, α = {req.alpha:g}"
+    elif req.integrator == "generalized-alpha":
+        method = f"generalized-α, ρ∞ = {req.rho_inf:g}"
+    else:
+        method = "central difference (explicit)"
+    paths = ", ".join(req.paths)
+    text = f" Time integration: {method}, Δt = {req.dt:g} s; paths: {paths}"
+    if "modal" in req.paths:
+        m = req.modal
+        text += (
+            f" (modal: {m.count} modes, static correction {'on' if m.static_correction else 'off'}"
+            f", {m.integration} integration)"
+        )
+    return text + "."
+
+
+def _about(scene: Scene) -> str:
+    """The scene's own ``description`` and ``source``, quoted (empty when it has neither)."""
+    parts = []
+    if scene.description.strip():
+        paras = [p.strip() for p in scene.description.strip().split("\n\n") if p.strip()]
+        parts.append(
+            '<blockquote class="description">'
+            + "".join(f"<p>{_e(' '.join(p.split()))}</p>" for p in paras)
+            + "</blockquote>"
+        )
+    if scene.source.strip():
+        parts.append(f"<p>Source: {_e(scene.source.strip())}</p>")
+    return "".join(parts)
 
 
 def _modes(result: RunResult, files: dict[str, Path]) -> str:
@@ -267,6 +307,7 @@ def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Pa
         [
             f"<h1>{_e(scene.title or scene.file)}</h1>",
             f"<p>Scene <code>{_e(scene.file)}</code>, analysed by modalink.</p>",
+            _about(scene),
             _model(scene, result),
             _modes(result, files),
             _sweep(result, files),

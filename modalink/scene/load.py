@@ -1,4 +1,4 @@
-"""Load and validate scene files (INTERFACE §1) into frozen :class:`~modalink.scene.Scene` objects.
+"""Load and validate scene files (docs/scene-format.md §1) into frozen :class:`Scene` objects.
 
 Parsing is ``tomllib``; everything after that is validation. Every problem raises
 :class:`~modalink.exceptions.SceneError` naming the file, the dotted key and the bad value.
@@ -237,6 +237,8 @@ class _SceneBuilder:
         if fmt != FORMAT:
             raise root.error("format", f'{fmt!r} is not supported; expected "{FORMAT}"')
         title = root.string("title", "")
+        description = root.string("description", "")
+        source = root.string("source", "")
         model = self._model(root)
         materials = self._materials(root)
         sections = self._sections(root)
@@ -269,6 +271,8 @@ class _SceneBuilder:
             damping=damping,
             mechanism=mechanism,
             analysis=analysis,
+            description=description,
+            source=source,
         )
         if mechanism is not None:
             from modalink.kinematics import check_assembly
@@ -824,7 +828,7 @@ class _SceneBuilder:
         if duration is None and revolutions is None:
             if mechanism is None:
                 raise t.error("duration", "is required (seconds)")
-            revolutions = 5.0  # the reconstruction's default (NOTES §2)
+            revolutions = 5.0  # the reconstruction's default (docs/paper-model.md §2.4)
         integrator = t.string(
             "integrator",
             "newmark",

@@ -1,7 +1,7 @@
 """Frozen data types of a scene: structure, mechanism and requested analyses.
 
 Everything here is plain validated data, built by :func:`modalink.scene.load_scene` (or
-:func:`modalink.scene.parse_scene`) from a TOML file following INTERFACE §1. Nothing here
+:func:`modalink.scene.parse_scene`) from a TOML file following docs/scene-format.md §1. Nothing here
 assembles or solves; :meth:`Scene.at` hands the scene to :mod:`modalink.assembly`.
 """
 
@@ -58,7 +58,7 @@ Vec3 = tuple[float, float, float]
 
 @dataclass(frozen=True, slots=True)
 class ModelOptions:
-    """Modelling assumptions of the whole scene (INTERFACE ``[model]``)."""
+    """Modelling assumptions of the whole scene (``[model]``, docs/scene-format.md §1.5)."""
 
     beam_theory: BeamTheory = "euler-bernoulli"
     mass: MassType = "consistent"
@@ -273,7 +273,7 @@ class Drive:
 
 @dataclass(frozen=True, slots=True)
 class Mechanism:
-    """Bodies, joints and the drive of a mechanism (INTERFACE §1.1)."""
+    """Bodies, joints and the drive of a mechanism (docs/scene-format.md §1.1)."""
 
     bodies: tuple[Body, ...]
     joints: tuple[Joint, ...]
@@ -365,7 +365,8 @@ class Scene:
     """A validated scene: the structure at θ0, optionally its mechanism, and the analyses.
 
     Build it with :func:`modalink.scene.load_scene`; never mutate it. :meth:`at` gives the
-    elastic model at a crank angle as a new object.
+    elastic model at a crank angle as a new object. ``title``, ``description`` and ``source``
+    are the scene's own free text (``""`` when absent), quoted by the report.
     """
 
     file: str
@@ -384,6 +385,8 @@ class Scene:
     damping: Damping = field(default_factory=Damping)
     mechanism: Mechanism | None = None
     analysis: AnalysisRequests = field(default_factory=AnalysisRequests)
+    description: str = ""
+    source: str = ""
 
     def element(self, element_id: int) -> Element:
         """The element with id ``element_id``."""
