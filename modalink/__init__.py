@@ -2,7 +2,7 @@
 
 One beam finite-element model of a mechanism feeds a modal path (certified eigen-solutions,
 modal superposition) and a direct path (Newmark integration). The public API mirrors the CLI
-(INTERFACE §3); every verb returns an immutable result with ``to_json()``:
+(docs/cli.md §3); every verb returns an immutable result with ``to_json()``:
 
 >>> import modalink
 >>> scene = modalink.load_scene("examples/paper_linkage.toml")  # doctest: +SKIP

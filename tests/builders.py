@@ -1,4 +1,4 @@
-"""Scene texts for tests: straight beams and small frames, written as INTERFACE TOML."""
+"""Scene texts for tests: straight beams and small frames (format: docs/scene-format.md §1)."""
 
 from __future__ import annotations
 

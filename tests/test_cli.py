@@ -1,4 +1,4 @@
-"""The CLI contract (INTERFACE §2) on the bundled paper scene, and the README's numbers."""
+"""The CLI contract (docs/cli.md §2) on the bundled paper scene, and the README's numbers."""
 
 from __future__ import annotations
 
@@ -34,8 +34,8 @@ def dense_frequencies(count):
 
 def test_check_json_paper(capsys):
     doc = run_json(capsys, "check", str(PAPER))
-    # NOTES §2: 25 nodes, 26 elements. DOFs: 150 - 6 (clamp at node 1) - 2 x 2 (guides at 24,
-    # 25 keep ux only) + 5 (hinge rotations at 3, 8, 9, 17, 18) = 145.
+    # docs/paper-model.md §1.4: 25 nodes, 26 elements. DOFs: 150 - 6 (clamp at node 1) - 2 x 2
+    # (guides at 24, 25 keep ux only) + 5 (hinge rotations at 3, 8, 9, 17, 18) = 145.
     assert (doc["nodes"], doc["elements"], doc["dofs"]) == (25, 26, 145)
     # rho A sum(L): 7850 * 0.01 * 0.02 * (0.17 + 0.628 + 0.89 + 0.30 + 5 * 0.02) m
     total_length = 0.17 + (0.17 + 0.20 + 0.258) + (0.39 + 0.50) + 0.30 + 5 * 0.02
@@ -113,8 +113,8 @@ def test_kinematics_json_contract(capsys):
     doc = run_json(capsys, "kinematics", str(PAPER), "--angle-deg", "90")
     assert doc["angle_deg"] == pytest.approx(90.0)
     node3 = doc["nodes"]["3"]
-    # crank tip at theta = 90 deg: (0.17 cos t, 0, -0.17 sin t) (NOTES §2), speed 0.17 * 100,
-    # centripetal acceleration 0.17 * 100^2 towards the pivot
+    # crank tip at theta = 90 deg: (0.17 cos t, 0, -0.17 sin t) (docs/paper-model.md §2.3), speed
+    # 0.17 * 100, centripetal acceleration 0.17 * 100^2 towards the pivot
     np.testing.assert_allclose(node3["position"], [0.0, 0.0, -0.17], atol=1e-12)
     np.testing.assert_allclose(node3["velocity"], [-17.0, 0.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(node3["acceleration"], [0.0, 0.0, 1700.0], atol=1e-7)

@@ -291,7 +291,7 @@ def test_cheapest(frozen, frame):
 def test_json_interface_keys(frame, paper):
     for c in (frame, paper):
         doc = json.loads(json.dumps(c.to_json(), allow_nan=False))  # strict JSON
-        assert {"path", "integrator", "dt"} <= set(doc["reference"])  # INTERFACE §2.5
+        assert {"path", "integrator", "dt"} <= set(doc["reference"])  # docs/cli.md §2.5
         assert doc["reference"]["path"] == "direct"
         assert doc["reference"]["integrator"] == "newmark"
         assert "max_rel_difference" in doc["reference"]["convergence"]

@@ -348,9 +348,9 @@ def triple_rocker():
 
 
 def test_ground_pivots_are_pinned_in_the_elastic_model(triple_rocker):
-    # A revolute joint to the ground pins its node (INTERFACE §1.1: the moving body's element
-    # ends rotate about the axis): the rocker's pivot (node 4) needs no extra support, and the
-    # same model as with an explicit support at node 4 results.
+    # A revolute joint to the ground pins its node (docs/scene-format.md §1.1: the moving body's
+    # element ends rotate about the axis): the rocker's pivot (node 4) needs no extra support, and
+    # the same model as with an explicit support at node 4 results.
     scene, toggle = triple_rocker
     theta = toggle - math.radians(1.0)
     plain = solve_modes(*_km(scene.at(theta)), 3, solver="dense")

@@ -1,4 +1,4 @@
-"""The KED load R = M (g − a_rigid) at a configuration (INTERFACE §1.1)."""
+"""The KED load R = M (g − a_rigid) at a configuration (docs/theory.md §2.2)."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 References: the planar four-bar and offset slider-crank closed forms of
 modalink.validation.linkages (Norton, *Design of Machinery*, chs. 4, 6, 7; checked on their own
 in test_kinematics_linkages.py); the paper mechanism's slider stroke and conditioning from
-../shared/paper/NOTES.md §2; everything else is a central difference or an exact identity
+docs/paper-model.md §2; everything else is a central difference or an exact identity
 stated where it is used.
 """
 
@@ -311,7 +311,7 @@ def test_coupler_one_percent_too_long_is_rejected(fourbar_scene):
 
 def test_paper_rod_one_percent_too_long_is_rejected(paper_scene):
     X = {n: np.asarray(x) for n, x in paper_scene.nodes.items()}
-    longer = X[13] + 1.01 * (X[17] - X[13])  # rod A, L13-17 = 0.39 (NOTES §1)
+    longer = X[13] + 1.01 * (X[17] - X[13])  # rod A, L13-17 = 0.39 (docs/paper-model.md §1.4)
     scene = split_joint(paper_scene, "D", 26, move={17: tuple(longer)})
     # 1 % of 0.39 m: 0.0039 m; joint D is the fifth joint of paper_mechanism.toml
     with pytest.raises(SceneError, match=r"joint 'D' is violated by 0\.0039 m") as err:
@@ -427,7 +427,7 @@ def test_paper_rates_agree_with_central_differences(paper_solver):
     for deg in (0.0, 47.0, 133.0, 251.0):
         mid = paper_solver.solve(math.radians(deg))
         w = mid.omega
-        assert w == 100.0  # NOTES §1: ω1 = 100 s^-1, ε1 = 0
+        assert w == 100.0  # docs/paper-model.md §1.4: ω1 = 100 s^-1, ε1 = 0
         assert mid.epsilon == 0.0
         plus = paper_solver.solve(mid.theta + h, previous=mid)
         minus = paper_solver.solve(mid.theta - h, previous=mid)
@@ -465,10 +465,10 @@ def test_paper_slider_stroke_and_conditioning(paper_revolution):
         return y1 - (y2 - y0) ** 2 / (8 * (y2 - 2 * y1 + y0))
 
     lo, hi = vertex(int(np.argmin(x))), vertex(int(np.argmax(x)))
-    # NOTES §2: slider stroke 0.3824-0.7237 m (x of node 23)
+    # docs/paper-model.md §2: slider stroke 0.3824-0.7237 m (x of node 23)
     assert lo == pytest.approx(0.3824, abs=5e-5)
     assert hi == pytest.approx(0.7237, abs=5e-5)
-    # NOTES §2: largest condition number 12.2 in their scaling; ours is finite and moderate
+    # docs/paper-model.md §2: largest condition 12.2 in their scaling; ours is finite and moderate
     cond = max(s.condition for s in paper_revolution)
     assert 1.0 < cond < 100.0
     # the slider only translates along the guide (y = 0.06, z = 0.1 for node 23)
@@ -478,7 +478,7 @@ def test_paper_slider_stroke_and_conditioning(paper_revolution):
 
 
 def test_paper_revolution_is_fast(paper_solver):
-    thetas = np.radians(np.arange(0.0, 360.0, 3.0))  # 120 positions (NOTES §1: Δt = 3 deg)
+    thetas = np.radians(np.arange(0.0, 360.0, 3.0))  # 120 positions (docs/paper-model.md §1.4)
     best = math.inf
     for _ in range(3):  # CPU time of this process: other jobs on the machine do not count
         t0 = time.process_time()
@@ -491,7 +491,7 @@ def test_paper_revolution_is_fast(paper_solver):
 def test_node_body_motion_gives_each_bodys_rotation_rates(paper_revolution):
     state = paper_revolution[17]
     field = state.node_body_motion()
-    rows = np.flatnonzero(field.nodes == 8)  # node 8: coupler and rod A (NOTES §2)
+    rows = np.flatnonzero(field.nodes == 8)  # node 8: coupler and rod A (docs/paper-model.md §2.2)
     assert sorted(field.bodies[r] for r in rows) == ["coupler", "rodA"]
     r0, r1 = rows
     close(field.position[r0], field.position[r1], 1e-13)
@@ -527,7 +527,7 @@ def test_state_is_immutable_and_serialises(fourbar_scene):
             arr[0, 0] = 1.0
     doc = json.loads(json.dumps(state.to_json()))
     assert doc["angle_deg"] == pytest.approx(math.degrees(1.0))
-    assert list(doc["nodes"]) == [str(n) for n in range(1, 8)]  # INTERFACE §2.2
+    assert list(doc["nodes"]) == [str(n) for n in range(1, 8)]  # docs/cli.md §2.2
     assert set(doc["nodes"]["4"]) == {"position", "velocity", "acceleration"}
     assert doc["nodes"]["4"]["position"] == state.position(4).tolist()
     assert set(doc["bodies"]) == {"crank", "coupler", "rocker"}
@@ -545,7 +545,7 @@ def test_drive_rates_of_an_accelerating_drive(fourbar_scene):
     solver = MechanismSolver(scene)
     t = 0.3
     by_time = solver.at_time(t)
-    # θ(t) = θ0 + ω t + ε t²/2, θ̇ = ω + ε t (INTERFACE §1.1)
+    # θ(t) = θ0 + ω t + ε t²/2, θ̇ = ω + ε t (docs/scene-format.md §1.1)
     assert by_time.theta == pytest.approx(drive.theta0 + 4.0 * t + 3.0 * t * t)
     assert by_time.omega == pytest.approx(4.0 + 6.0 * t)
     assert by_time.epsilon == 6.0
@@ -608,8 +608,8 @@ def test_previous_state_must_belong_to_the_mechanism(fourbar_scene, slider_scene
 
 
 def test_bundled_paper_scene_moves_like_the_test_copy(paper_solver):
-    # examples/paper_linkage.toml (INTERFACE §2.6) and tests/scenes/kinematics/paper_mechanism.toml
-    # both follow NOTES §2; their rigid-body motion must be the same
+    # examples/paper_linkage.toml (docs/cli.md §2.6), tests/scenes/kinematics/paper_mechanism.toml
+    # both follow docs/paper-model.md §2; their rigid-body motion must be the same
     example = load_scene(Path(__file__).parents[1] / "examples" / "paper_linkage.toml")
     thetas = np.radians([0.0, 90.0, 213.0])
     for ours, theirs in zip(

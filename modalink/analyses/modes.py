@@ -40,7 +40,7 @@ class ModalAnalysis:
     assumptions: str
 
     def to_json(self, include_shapes: bool = False) -> dict[str, Any]:
-        """The ``modalink modes --json`` document (INTERFACE §2.1)."""
+        """The ``modalink modes --json`` document (docs/cli.md §2.1)."""
         doc = self.modes.to_json(include_shapes=False)
         doc["angle_deg"] = None if self.theta is None else math.degrees(self.theta)
         doc["assumptions"] = self.assumptions

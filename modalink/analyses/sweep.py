@@ -122,7 +122,7 @@ class SweepResult:
         return int(self.frequencies_hz.shape[1])
 
     def to_json(self) -> dict[str, Any]:
-        """The ``modalink sweep --json`` document (INTERFACE §2.3) with the tracking data."""
+        """The ``modalink sweep --json`` document (docs/cli.md §2.3) with the tracking data."""
         return {
             "angles_deg": self.angles_deg.tolist(),
             "frequencies_hz": self.frequencies_hz.tolist(),

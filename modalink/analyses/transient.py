@@ -7,8 +7,8 @@ loaded by gravity and the rigid-body inertia forces, and the elastic displacemen
 the rigid motion advanced (:mod:`modalink.solvers.time.varying`).
 
 Damping: ``ratios`` damping is Rayleigh damping fitted once, to the modes of the scene at θ0
-(the reconstruction's choice, NOTES §2); ``modal`` damping is classical modal damping, with its
-equivalent full C on the direct path.
+(the reconstruction's choice, docs/paper-model.md §2.4); ``modal`` damping is classical modal
+damping, with its equivalent full C on the direct path.
 
 Initial state: a fixed structure starts at rest (U0 = 0, U̇0 = 0); a mechanism starts in static
 equilibrium under its θ0 load (U0 = K⁻¹R0, U̇0 = 0), which avoids the start-up transient of a
@@ -152,7 +152,7 @@ class SimulationResult:
     timings: dict[str, float]
 
     def to_json(self) -> dict[str, Any]:
-        """The ``modalink simulate --json`` document (INTERFACE §2.4)."""
+        """The ``modalink simulate --json`` document (docs/cli.md §2.4)."""
         return {
             "path": self.path,
             "integrator": self.integrator,

@@ -2,8 +2,8 @@
 
 ``scene.at(theta)`` gives a :class:`Configuration`: the mesh at that crank angle, the
 constraints (the scene's own plus its joints turned into hinges, guides and the locked drive's
-clamp, INTERFACE §1.1) and, through :meth:`Configuration.matrices`, K, M and C over the free DOFs.
-A configuration is a new frozen object; the scene is never changed.
+clamp, docs/scene-format.md §1.1) and, through :meth:`Configuration.matrices`, K, M and C over
+the free DOFs. A configuration is a new frozen object; the scene is never changed.
 """
 
 from __future__ import annotations
@@ -196,7 +196,7 @@ class Configuration:
     def load_vector(self, matrices: SystemMatrices, t: float = 0.0) -> NDArray[np.float64]:
         """The load over the free DOFs: ``Tᵀ [M_raw (g − a_rigid) + R_nodal(t)]``.
 
-        For a mechanism this is the KED load of INTERFACE §1.1 (gravity plus the rigid-body
+        For a mechanism this is the KED load of docs/theory.md §2.2 (gravity plus the rigid-body
         inertia forces at this configuration) plus the scene's nodal loads; for a fixed
         structure, gravity plus the nodal loads.
 
@@ -228,7 +228,7 @@ class Configuration:
 def _joint_constraints(
     scene: Scene, rotations: dict[str, NDArray[np.float64]]
 ) -> tuple[list[Support], list[Guide], list[Hinge], list[RigidLink]]:
-    """Turn the mechanism's joints into elastic-model constraints (INTERFACE §1.1)."""
+    """Turn the mechanism's joints into elastic-model constraints (docs/scene-format.md §1.1)."""
     mech = scene.mechanism
     assert mech is not None
     by_body = {b.name: set(b.elements) for b in mech.bodies}

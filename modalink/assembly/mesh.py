@@ -27,7 +27,7 @@ def _readonly(a: NDArray) -> NDArray:
 
 
 def default_vecxz(axis: NDArray[np.float64]) -> NDArray[np.float64]:
-    """INTERFACE default of ``vecxz``: global Z, or global Y for elements parallel to Z.
+    """Default ``vecxz`` (docs/scene-format.md §1.9): global Z, or Y for elements along Z.
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The ``modalink`` command line (INTERFACE §2): parses arguments, calls the library, prints.
+"""The ``modalink`` command line (docs/cli.md §2): parses arguments, calls the library, prints.
 
 Bad input gives a one-line error naming file, key and value on stderr and exit status 2; a
 numerical failure (no convergence, singular system) a clear message and exit status 3.
@@ -223,7 +223,7 @@ def _parser() -> argparse.ArgumentParser:
 
     def command(name: str, help_text: str, run: Callable[[argparse.Namespace], Outcome]) -> Any:
         p = sub.add_parser(name, help=help_text, description=help_text)
-        p.add_argument("scene", help="scene file (TOML, INTERFACE §1)")
+        p.add_argument("scene", help="scene file (TOML, docs/scene-format.md §1)")
         p.add_argument("--json", action="store_true", help="print one JSON document instead")
         p.set_defaults(run=run)
         return p

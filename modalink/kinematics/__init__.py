@@ -1,6 +1,6 @@
 """Rigid-body kinematics of closed-loop spatial mechanisms (positions, velocities, accelerations).
 
-A scene's ``[mechanism]`` (INTERFACE §1.1) becomes rigid bodies joined by revolute and
+A scene's ``[mechanism]`` (docs/scene-format.md §1.1) becomes rigid bodies joined by revolute and
 prismatic joints and driven at one revolute joint; :class:`MechanismSolver` solves the joint
 constraint equations by Newton–Raphson with continuation in the crank angle (so every position
 stays on the scene's assembly branch), and the velocity and acceleration equations by

@@ -371,7 +371,7 @@ class KinematicState:
     # ---------------------------------------------------------------- output
 
     def to_json(self) -> dict[str, Any]:
-        """The document of ``modalink kinematics --json`` (INTERFACE §2.2), plus bodies.
+        """The document of ``modalink kinematics --json`` (docs/cli.md §2.2), plus bodies.
 
         Returns
         -------

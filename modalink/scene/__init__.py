@@ -1,4 +1,4 @@
-"""Scene definition: the frozen data types of a scene and the TOML loader (INTERFACE §1)."""
+"""Scene definition: the frozen data types and the TOML loader (docs/scene-format.md §1)."""
 
 from modalink.scene.load import FORMAT, load_scene, parse_scene
 from modalink.scene.types import (

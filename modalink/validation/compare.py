@@ -207,7 +207,7 @@ class CompareRun:
         return f"modal {self.integration} k={k}{sc} dt×{self.dt_factor:g}"
 
     def to_json(self) -> dict[str, Any]:
-        """One entry of ``runs`` (INTERFACE §2.5)."""
+        """One entry of ``runs`` (docs/cli.md §2.5)."""
         doc: dict[str, Any] = {"path": self.path}
         if self.path == "modal":
             doc.update(
@@ -272,7 +272,7 @@ class Reference:
     exact_seconds: float | None = None
 
     def to_json(self) -> dict[str, Any]:
-        """The ``reference`` object (INTERFACE §2.5)."""
+        """The ``reference`` object (docs/cli.md §2.5)."""
         doc: dict[str, Any] = {
             "path": self.path,
             "integrator": self.integrator,
@@ -379,7 +379,7 @@ class Comparison:
         return text
 
     def to_json(self) -> dict[str, Any]:
-        """The ``modalink compare --json`` document (INTERFACE §2.5)."""
+        """The ``modalink compare --json`` document (docs/cli.md §2.5)."""
         return {
             "scene": self.scene_file,
             "title": self.title,

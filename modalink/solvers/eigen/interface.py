@@ -94,7 +94,7 @@ class Modes:
         return int(self.eigenvalues.size)
 
     def to_json(self, include_shapes: bool = False) -> dict[str, Any]:
-        """Return the result in the INTERFACE JSON format.
+        """Return the result in the JSON format of docs/cli.md §2.1.
 
         Parameters
         ----------

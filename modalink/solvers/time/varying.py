@@ -12,7 +12,7 @@ generalized-α method for nonlinear problems (Erlicher, Bonaventura & Bursi, Com
 (``K₁ [(1 − αf) U₁ + αf U₀]``) leaves an error ``αf (K₁ − K₀) U₀ = O(Δt)`` in every balance,
 and the method drops to first order on a moving linkage (measured: slopes 0.9 to 1.4; now 2,
 ``tests/test_compare.py``). Newmark's kinematic relations are in Bathe's form (constants
-``a0 .. a7``, the paper's form, NOTES §1). The sign convention is that of
+``a0 .. a7``, the paper's form, docs/paper-model.md §1.2). The sign convention is that of
 :class:`~modalink.solvers.time.newmark.NewmarkFamily`: Newmark is ``αm = αf = 0``, where the
 balance is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is ``αm = 0, αf = −α``;
 Chung–Hulbert's generalized-α has both. With constant matrices it *is* the fixed-structure
