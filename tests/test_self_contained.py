@@ -98,3 +98,35 @@ def test_docs_citations_resolve():
                 bad.append(f"{rel}:{lineno}: docs/{name} has no section {number}")
     assert cited > 40, f"only {cited} citations found: is the pattern still right?"
     assert not bad, "citations that do not resolve:\n" + "\n".join(bad)
+
+
+def code_text(markdown: str) -> str:
+    """The code blocks and inline code spans of a markdown text, joined."""
+    blocks = re.findall(r"```[a-z]*\n(.*?)```", markdown, re.DOTALL)
+    rest = re.sub(r"```[a-z]*\n.*?```", "", markdown, flags=re.DOTALL)
+    return "\n".join(blocks + re.findall(r"`([^`\n]+)`", rest))
+
+
+def test_scene_format_documents_every_loader_key():
+    # every key name the loader reads literally (t.number("E"), t.string("shape"), ...) appears
+    # as code in docs/scene-format.md: a key added to the loader without docs fails here
+    source = (ROOT / "modalink" / "scene" / "load.py").read_text(encoding="utf-8")
+    getters = r"number|integer|boolean|string|vec3|raw|int_list|table|tables|has|_optional"
+    keys = set(re.findall(rf'\.(?:{getters})\(\s*(?:a,\s*)?"([A-Za-z_]+)"', source))
+    keys |= set(re.findall(r'_node_ref\(\s*\w+,\s*"([A-Za-z_]+)"', source))
+    assert {"format", "description", "source", "vecxz", "rho_inf", "phase_deg"} <= keys
+    code = code_text((ROOT / "docs" / "scene-format.md").read_text(encoding="utf-8"))
+    missing = sorted(k for k in keys if not re.search(rf"\b{re.escape(k)}\b", code))
+    assert not missing, f"loader keys not documented in docs/scene-format.md: {missing}"
+
+
+def test_scene_format_example_is_a_valid_scene():
+    from modalink.scene import parse_scene
+
+    text = (ROOT / "docs" / "scene-format.md").read_text(encoding="utf-8")
+    example = re.findall(r"```toml\n(.*?)```", text, re.DOTALL)[0]
+    scene = parse_scene(example, file="docs/scene-format.md")
+    assert scene.title == "Three-member frame"
+    assert scene.description
+    assert scene.analysis.modes is not None
+    assert scene.analysis.transient is not None
