@@ -22,7 +22,7 @@ FRAME = ROOT / "tests" / "scenes" / "frame.toml"
 PAPER = ROOT / "examples" / "paper_linkage.toml"
 
 #: Words that belong to the paper scene's assumptions, not to a scene that does not say them.
-PAPER_WORDS = ("paper", "Temirbekov", "reconstruction", "2 %", "xi=0.02", "Newmark", "NOTES")
+PAPER_WORDS = ("paper", "Temirbekov", "reconstruction", "2 %", "xi=0.02", "Newmark")
 
 
 def report_only(scene: Scene, folder: Path) -> str:

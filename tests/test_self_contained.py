@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Strings that only a reference to a file outside the repository contains. Built by
 #: concatenation so that this test file does not contain them itself.
-FORBIDDEN = ("../" + "shared", "shared/" + "paper", "shared/" + "spec", "INTER" + "FACE.md",
+FORBIDDEN = ("../" + "shared", "shared" + "/paper", "shared" + "/spec", "INTER" + "FACE.md",
              "NOT" + "ES.md")  # fmt: skip
 
 #: A citation of a docs section: the file and the dotted section number.
