@@ -30,6 +30,16 @@ Singular positions: the conditioning is that of the scaled Jacobian with the dri
 nearly singular and a :class:`NearSingularWarning` is issued (rates lose about
 ``log10(condition)`` digits there).
 
+Whole turns: the configuration of a mechanism whose crank turns fully is 2π-periodic in θ,
+so a target more than one turn away from the start of a continuation is reduced by whole turns
+(the remainder keeps the direction of travel, and its cosine and sine are those of the
+requested θ − θ0). Periodicity is checked once per direction, by continuing one full turn from
+θ0 and comparing with the start; a mechanism that does not return to its start after one turn
+(a double cover, or a crank that cannot turn fully) is continued along the whole path, up to
+``max_turns`` turns, and a crank that cannot turn stops at its toggle position as before. No
+continuation takes more than ``max_steps`` steps (:class:`~modalink.exceptions.KinematicsError`).
+Non-finite angles and rates are refused (:class:`~modalink.exceptions.InputError`).
+
 Drive rates: θ(t) = θ0 + ω t + ε t²/2. A state at angle θ uses by default θ̈ = ε and
 θ̇ = ω for ε = 0 (t = (θ − θ0)/ω), or θ̇ = ±sqrt(ω² + 2 ε (θ − θ0)) for ε ≠ 0 (sign of ω, or of
 ε when ω = 0; exact before any reversal of the drive). Pass ``omega``/``epsilon`` explicitly,
@@ -38,6 +48,7 @@ or use :meth:`MechanismSolver.at_time`, for anything else.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Iterable, Iterator
@@ -56,6 +67,7 @@ from modalink.scene.types import Scene
 __all__ = ["MechanismSolver", "NearSingularWarning", "SolverOptions", "kinematics"]
 
 FloatArray = NDArray[np.float64]
+_TURN = 2.0 * math.pi
 
 
 class NearSingularWarning(RuntimeWarning):
@@ -88,6 +100,14 @@ class SolverOptions:
         Condition number from which a position warns (:class:`NearSingularWarning`).
     singular_condition
         Condition number from which a position is singular (:class:`KinematicsError`).
+    max_steps
+        Largest number of continuation steps of one solve (bounds the work).
+    max_turns
+        Largest number of whole crank turns continued along the path when the configuration
+        is not 2π-periodic (a periodic one is reduced by whole turns instead).
+    period_tolerance
+        Largest scaled difference of the coordinates after one full turn for the configuration
+        to count as 2π-periodic.
     """
 
     max_step: float = math.radians(10.0)
@@ -99,6 +119,9 @@ class SolverOptions:
     rcond: float = 1e-12
     warn_condition: float = 1e6
     singular_condition: float = 1e9
+    max_steps: int = 100_000
+    max_turns: int = 8
+    period_tolerance: float = 1e-8
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,6 +170,11 @@ class MechanismSolver:
     """
 
     def __init__(self, scene: Scene, options: SolverOptions | None = None) -> None:
+        if not isinstance(scene, Scene):
+            raise InputError(
+                f"scene: expected a Scene (from modalink.load_scene), got {scene!r} "
+                f"({type(scene).__name__})"
+            )
         if scene.mechanism is None:
             raise InputError(f"{scene.file}: the scene has no [mechanism]; nothing moves")
         self.scene = scene
@@ -168,6 +196,7 @@ class MechanismSolver:
                 start.sigma_min,
             )
         self._start = start
+        self._periodic: dict[float, bool] = {}  # direction (+1/-1) -> one turn returns
 
     # ------------------------------------------------------------------ public API
 
@@ -231,8 +260,11 @@ class MechanismSolver:
         KinematicsError
             If the position cannot be reached (toggle) or is singular.
         """
+        theta = self._finite("theta", theta)
+        omega = None if omega is None else self._finite("omega", omega)
+        epsilon = None if epsilon is None else self._finite("epsilon", epsilon)
         start = self._start if previous is None else self._from_state(previous)
-        point = self._continue(start, float(theta))
+        point = self._continue(start, theta)
         return self._state(point, omega, epsilon)
 
     def sweep(
@@ -258,9 +290,11 @@ class MechanismSolver:
         ------
         KinematicState
         """
+        omega = None if omega is None else self._finite("omega", omega)
+        epsilon = None if epsilon is None else self._finite("epsilon", epsilon)
         point = self._start if previous is None else self._from_state(previous)
         for theta in thetas:
-            point = self._continue(point, float(theta))
+            point = self._continue(point, self._finite("theta", theta))
             yield self._state(point, omega, epsilon)
 
     def at_time(self, t: float, previous: KinematicState | None = None) -> KinematicState:
@@ -278,9 +312,22 @@ class MechanismSolver:
         KinematicState
         """
         d = self.drive
+        t = self._finite("t", t)
         return self.solve(d.theta(t), previous, omega=d.omega + d.epsilon * t, epsilon=d.epsilon)
 
     # ------------------------------------------------------------------ internals
+
+    def _finite(self, name: str, value: object) -> float:
+        """``value`` as a finite float, else an :class:`InputError` quoting it."""
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            raise InputError(
+                f"{self.scene.file}: {name}: expected a number, got {value!r} "
+                f"({type(value).__name__})"
+            )
+        x = float(value)
+        if not math.isfinite(x):
+            raise InputError(f"{self.scene.file}: {name}: expected a finite number, got {value!r}")
+        return x
 
     def _from_state(self, state: KinematicState) -> _Point:
         lay = state.layout
@@ -391,11 +438,68 @@ class MechanismSolver:
         return p, R, float(np.max(np.abs(dq)))
 
     def _continue(self, start: _Point, target: float) -> _Point:
+        """Continue from ``start`` to ``target``, by whole turns fewer when that is exact."""
+        span = target - start.theta
+        if abs(span) < _TURN:
+            return self._path(start, target)
+        direction = math.copysign(1.0, span)
+        if self._turn_returns(direction):
+            # cos/sin of the remainder are those of target − θ0 to rounding, whatever |span|
+            rel = target - self.constraints.theta0
+            start_rel = start.theta - self.constraints.theta0
+            r = math.atan2(math.sin(rel), math.cos(rel)) - math.atan2(
+                math.sin(start_rel), math.cos(start_rel)
+            )
+            r = r % _TURN if direction > 0 else -((-r) % _TURN)
+            point = self._path(start, start.theta + r)
+            return dataclasses.replace(point, theta=target)
+        turns = abs(span) / _TURN
+        if turns > self.options.max_turns:
+            raise KinematicsError(
+                f"{self.scene.file}: theta = {math.degrees(target):.9g} deg is {turns:.3g} "
+                f"crank turns from {math.degrees(start.theta):.9g} deg and this mechanism does "
+                "not return to the same configuration after one turn, so the turns cannot be "
+                f"skipped; give an angle within {self.options.max_turns} turns",
+                target,
+                start.sigma_min,
+            )
+        return self._path(start, target)
+
+    def _turn_returns(self, direction: float) -> bool:
+        """Whether one full crank turn from θ0 (in ``direction``) returns to the θ0 state."""
+        if direction not in self._periodic:
+            start = self._start
+            try:
+                end = self._path(start, start.theta + direction * _TURN)
+            except KinematicsError:
+                returns = False  # a toggle within the turn: the crank cannot turn fully
+            else:
+                L = self.constraints.length
+                gap = max(
+                    float(np.max(np.abs(end.p - start.p))) / L,
+                    float(np.max(np.abs(end.R - start.R))),
+                )
+                returns = gap <= self.options.period_tolerance
+            self._periodic[direction] = returns
+        return self._periodic[direction]
+
+    def _path(self, start: _Point, target: float) -> _Point:
         o = self.options
         point = start
         h = math.copysign(min(o.max_step, abs(target - start.theta)), target - start.theta)
         failure: _Failure | None = None
+        steps = 0
         while point.theta != target:
+            steps += 1
+            if steps > o.max_steps:
+                raise KinematicsError(
+                    f"{self.scene.file}: the continuation from theta = "
+                    f"{math.degrees(start.theta):.9g} deg to {math.degrees(target):.9g} deg "
+                    f"took more than {o.max_steps} steps (stopped at "
+                    f"{math.degrees(point.theta):.9g} deg)",
+                    point.theta,
+                    point.sigma_min,
+                )
             remaining = target - point.theta
             h = math.copysign(min(abs(h), o.max_step), remaining)
             if abs(remaining) <= abs(h) * (1.0 + 1e-9):
@@ -569,6 +673,8 @@ def kinematics(
 
     Raises
     ------
+    InputError
+        If the scene has no ``[mechanism]`` or θ, ω or ε is not a finite number.
     KinematicsError
         If θ cannot be reached (toggle position) or is singular.
     """
