@@ -14,7 +14,9 @@ __all__ = [
     "CertificateError",
     "ConvergenceError",
     "InputError",
+    "Interrupted",
     "KinematicsError",
+    "LimitError",
     "ModalinkError",
     "NumericalError",
     "SceneError",
@@ -49,6 +51,26 @@ class SceneError(InputError):
         self.key = key
         self.message = message
         super().__init__(f"{file}: {key}: {message}")
+
+
+class LimitError(SceneError):
+    """A request too large to start: the estimate exceeds a limit (:mod:`modalink.limits`).
+
+    Attributes
+    ----------
+    estimate, limit
+        The estimated amount and the limit, in the same unit (bytes, steps, ...).
+    variable
+        The environment variable that raises the limit.
+    """
+
+    def __init__(
+        self, file: str, key: str, message: str, *, estimate: float, limit: float, variable: str
+    ) -> None:
+        self.estimate = estimate
+        self.limit = limit
+        self.variable = variable
+        super().__init__(file, key, message)
 
 
 class StabilityError(InputError):
@@ -111,3 +133,15 @@ class KinematicsError(NumericalError):
         self.angle = angle
         self.sigma_min = sigma_min
         super().__init__(message)
+
+
+class Interrupted(BaseException):
+    """SIGTERM received (SIGINT is :class:`KeyboardInterrupt`); ``signum`` is the signal.
+
+    A :class:`BaseException`, like :class:`KeyboardInterrupt`, so that ``except Exception``
+    blocks do not swallow it.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(f"interrupted by signal {signum}")

@@ -8,6 +8,7 @@ Unknown keys are errors at every level: a typo is never silently ignored.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -17,7 +18,8 @@ from typing import Any, TypeVar
 import numpy as np
 
 from modalink.elements import sections as section_shapes
-from modalink.exceptions import SceneError
+from modalink.exceptions import InputError, LimitError, SceneError
+from modalink.limits import LIMITS, check_limit, limit_value
 from modalink.scene.types import (
     DOF_NAMES,
     AnalysisRequests,
@@ -70,11 +72,32 @@ def load_scene(path: str | Path) -> Scene:
     SceneError
         If the file cannot be read or any key is missing, unknown or invalid.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise InputError(
+            f"load_scene: path: expected a file path (str or Path), got {path!r} "
+            f"({type(path).__name__})"
+        )
     p = Path(path)
+    cap = int(limit_value("scene_bytes"))
     try:
-        text = p.read_text(encoding="utf-8")
+        if p.is_dir():
+            raise SceneError(str(p), "<file>", "is a folder, not a scene file")
+        with open(p, "rb") as fh:  # at most cap + 1 bytes: /dev/zero or a huge file stops here
+            data = fh.read(cap + 1)
     except OSError as exc:
         raise SceneError(str(p), "<file>", f"cannot read the scene file ({exc.strerror})") from exc
+    if len(data) > cap:
+        raise LimitError(
+            str(p),
+            "<file>",
+            f"is larger than {cap / 2**20:g} MiB, the limit of a scene file; set "
+            f"{LIMITS['scene_bytes'].variable} to raise it",
+            estimate=float(len(data)),
+            limit=float(cap),
+            variable=LIMITS["scene_bytes"].variable,
+        )
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SceneError(str(p), "<file>", "is not UTF-8 text") from exc
     return parse_scene(text, file=str(p))
@@ -222,6 +245,69 @@ def _unit(v: tuple[float, ...]) -> tuple[float, float, float]:
     return (v[0] / n, v[1] / n, v[2] / n)
 
 
+SCALE_RANGE = (1e-100, 1e100)
+"""Range of the stiffness and mass scales (SI) an element or point mass may have.
+
+The solvers square matrix entries (norms, residuals, the certificate); outside this range the
+squares under- or overflow double precision (about 1e-308 .. 1e308) and the answer is noise.
+Physical models sit far inside it (a steel bar of 1 cm: about 1e9 N/m and 1e-3 kg).
+"""
+
+
+def _check_scales(
+    file: str,
+    nodes: Mapping[int, tuple[float, float, float]],
+    elements: Mapping[int, Element],
+    materials: Mapping[str, Material],
+    sections: Mapping[str, Section],
+    masses: tuple[PointMass, ...],
+) -> None:
+    """Refuse sections, materials and masses whose matrix entries the solvers cannot square."""
+    lo, hi = SCALE_RANGE
+    for name, sec in sections.items():
+        for prop in ("A", "Iy", "Iz", "J", "Ip"):
+            value = float(getattr(sec, prop))
+            if not (math.isfinite(value) and value > 0.0):
+                raise SceneError(
+                    file,
+                    f"sections.{name}",
+                    f"the dimensions give {prop} = {value!r} (under- or overflow); "
+                    "section properties must be finite and > 0",
+                )
+    for k, el in enumerate(elements.values()):
+        mat, sec = materials[el.material], sections[el.section]
+        length = math.dist(nodes[el.nodes[0]], nodes[el.nodes[1]]) / el.subdivide
+        with np.errstate(all="ignore"):
+            stiffness = np.array(
+                [
+                    mat.E * sec.A / length,
+                    12.0 * mat.E * max(sec.Iy, sec.Iz) / length**3,
+                    mat.G * sec.J / length,
+                ]
+            )
+            mass = np.array([mat.rho * sec.A * length, mat.rho * sec.Ip * length])
+        for key, scale, what in (
+            (f"materials.{el.material}.E", stiffness, "stiffness (N/m, N m/rad)"),
+            (f"materials.{el.material}.rho", mass, "mass (kg, kg m^2)"),
+        ):
+            if not bool(np.all((scale >= lo) & (scale <= hi))):
+                raise SceneError(
+                    file,
+                    key,
+                    f"with section {el.section!r} and element {el.id} (elements[{k}]) it gives "
+                    f"{what} scales {', '.join(f'{x:.3g}' for x in scale)}, outside "
+                    f"{lo:g} .. {hi:g}, where the solvers' squares stay finite",
+                )
+    for k, pm in enumerate(masses):
+        for key, value in (("mass", pm.mass), *zip(("inertia",) * 3, pm.inertia, strict=True)):
+            if value > hi:
+                raise SceneError(
+                    file,
+                    f"masses[{k}].{key}",
+                    f"{value!r} exceeds {hi:g}, where the solvers' squares stay finite",
+                )
+
+
 class _SceneBuilder:
     """Reads one scene document; holds the file name and the pieces already read."""
 
@@ -247,6 +333,7 @@ class _SceneBuilder:
         hinges = self._hinges(root, nodes, elements)
         rigid_links = self._rigid_links(root, nodes)
         masses = self._masses(root, nodes)
+        _check_scales(self.file, nodes, elements, materials, sections, masses)
         loads = self._loads(root, nodes)
         damping = self._damping(root)
         mechanism = self._mechanism(root, nodes, elements)
@@ -404,6 +491,7 @@ class _SceneBuilder:
         tables = root.tables("elements")
         if not tables:
             raise root.error("elements", "is required: at least one [[elements]] entry")
+        total = 0
         for t in tables:
             eid = t.integer("id", minimum=1)
             if eid in out:
@@ -438,6 +526,14 @@ class _SceneBuilder:
                 if np.linalg.norm(np.cross(axis, v)) < 1e-9:
                     raise t.error("vecxz", f"{list(vecxz)} is parallel to element {eid}'s axis")
             subdivide = t.integer("subdivide", 1, minimum=1)
+            total += subdivide
+            check_limit(
+                "elements",
+                total,
+                file=self.file,
+                key=t.key("subdivide"),
+                detail=f"subdivide = {subdivide} ({total} elements so far)",
+            )
             t.finish()
             out[eid] = Element(
                 id=eid,
@@ -824,6 +920,12 @@ class _SceneBuilder:
         if duration is None and revolutions is None:
             if mechanism is None:
                 raise t.error("duration", "is required (seconds)")
+            if mechanism.drive.omega == 0.0:
+                raise t.error(
+                    "duration",
+                    "is required when the drive has omega = 0 (the default of 5 revolutions "
+                    "needs a turning crank)",
+                )
             revolutions = 5.0  # the reconstruction's default (NOTES §2)
         integrator = t.string(
             "integrator",
