@@ -9,8 +9,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from modalink.analyses._entry import (
+    in_scene,
+    require_choice,
+    require_int,
+    require_number,
+    require_scene,
+)
+from modalink.exceptions import SceneError
+from modalink.limits import check_limit
 from modalink.scene.types import DOF_NAMES, Scene
 from modalink.solvers.eigen import Modes, solve_modes
+from modalink.solvers.eigen.interface import DENSE_ARRAYS, SOLVERS
 
 __all__ = ["ModalAnalysis", "modal_analysis"]
 
@@ -86,20 +96,47 @@ def modal_analysis(
 
     Defaults come from the scene's ``[analysis.modes]``, else 10 modes by subspace iteration.
     """
+    fn = "modal_analysis"
+    require_scene(fn, scene)
     req = scene.analysis.modes
+    count_key = "count" if count is not None else "analysis.modes.count"
+    solver_key = "solver" if solver is not None else "analysis.modes.solver"
     count = count if count is not None else (req.count if req else 10)
     solver = solver if solver is not None else (req.solver if req else "subspace")
     tolerance = tolerance if tolerance is not None else (req.tolerance if req else 1e-10)
+    count = require_int(fn, "count", count, minimum=1)
+    require_choice(fn, "solver", solver, SOLVERS)
+    tolerance = require_number(fn, "tolerance", tolerance, positive=True)
+    seed = require_int(fn, "seed", seed, minimum=0)
+    if angle is not None:
+        angle = require_number(fn, "angle", angle)
     config = scene.at(angle)
     mats = config.matrices(check=True)
-    modes = solve_modes(
-        mats.K,
-        mats.M,
-        count,
-        solver=solver,  # type: ignore[arg-type]
-        tolerance=tolerance,
-        rng=np.random.default_rng(seed),
-    )
+    finite = mats.n - mats.massless_dofs
+    if count > finite:
+        raise SceneError(
+            scene.file,
+            count_key,
+            f"count = {count} exceeds the {finite} finite modes of the model "
+            f"({mats.n} DOFs, {mats.massless_dofs} massless)",
+        )
+    if solver == "dense":
+        check_limit(
+            "memory_bytes",
+            DENSE_ARRAYS * 8.0 * mats.n**2,
+            file=scene.file,
+            key=solver_key,
+            detail=f"the dense solver on {mats.n} DOFs ({DENSE_ARRAYS} n x n arrays of 8 B)",
+        )
+    with in_scene(scene, "analysis.modes"):
+        modes = solve_modes(
+            mats.K,
+            mats.M,
+            count,
+            solver=solver,  # type: ignore[arg-type]
+            tolerance=tolerance,
+            rng=np.random.default_rng(seed),
+        )
     n_nodes = config.mesh.n_nodes
     u = np.asarray(mats.T @ modes.shapes)[: 6 * n_nodes]  # (6N, count)
     node_shapes = u.T.reshape(len(modes.eigenvalues), n_nodes, 6)

@@ -26,9 +26,18 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
 
+from modalink.analyses._entry import (
+    in_scene,
+    require_choice,
+    require_int,
+    require_number,
+    require_scene,
+)
 from modalink.exceptions import InputError
+from modalink.limits import check_limit
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
+from modalink.solvers.eigen.interface import SOLVERS
 from modalink.solvers.threads import small_model_threads
 
 __all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
@@ -235,15 +244,35 @@ def sweep(
     -------
     SweepResult
     """
+    fn = "sweep"
+    require_scene(fn, scene)
     if scene.mechanism is None:
         raise InputError(f"{scene.file}: a sweep needs a [mechanism] (crank positions)")
     req = scene.analysis.sweep
+    step_key = "step_deg" if step_deg is not None else "analysis.sweep.step_deg"
     start_deg = start_deg if start_deg is not None else (req.start_deg if req else 0.0)
     stop_deg = stop_deg if stop_deg is not None else (req.stop_deg if req else 357.0)
     step_deg = step_deg if step_deg is not None else (req.step_deg if req else 3.0)
     count = count if count is not None else (req.count if req else 10)
-    if count < 1:
-        raise InputError(f"count must be >= 1, got {count!r}")
+    start_deg = require_number(fn, "start_deg", start_deg)
+    stop_deg = require_number(fn, "stop_deg", stop_deg)
+    step_deg = require_number(fn, "step_deg", step_deg, positive=True)
+    count = require_int(fn, "count", count, minimum=1)
+    require_choice(fn, "solver", solver, SOLVERS)
+    tolerance = require_number(fn, "tolerance", tolerance, positive=True)
+    seed = require_int(fn, "seed", seed, minimum=0)
+    if not isinstance(warm_start, bool):
+        raise InputError(f"{fn}: warm_start: expected True or False, got {warm_start!r}")
+    if progress is not None and not callable(progress):
+        raise InputError(f"{fn}: progress: expected a callable or None, got {progress!r}")
+    if stop_deg >= start_deg:
+        check_limit(
+            "positions",
+            math.floor((stop_deg - start_deg) / step_deg) + 1.0,
+            file=scene.file,
+            key=step_key,
+            detail=f"{start_deg:g} .. {stop_deg:g} deg in steps of {step_deg:g} deg",
+        )
     angles = sweep_angles(start_deg, stop_deg, step_deg)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
@@ -252,7 +281,7 @@ def sweep(
     from modalink.kinematics import MechanismSolver
 
     states = MechanismSolver(scene).sweep(np.radians(angles))
-    with small_model_threads(scene.at().dofmap.n_free):
+    with small_model_threads(scene.at().dofmap.n_free), in_scene(scene, "analysis.sweep"):
         return _sweep_loop(
             scene, angles, states, count, guard, solver, warm_start, tolerance, rng, progress, t0
         )

@@ -27,8 +27,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from modalink.analyses._entry import in_scene, require_choice, require_scene
 from modalink.assembly.configuration import Configuration, SystemMatrices
-from modalink.exceptions import InputError
+from modalink.exceptions import InputError, SceneError
+from modalink.limits import check_limit
 from modalink.scene.types import OutputRequest, Scene, TransientAnalysis
 from modalink.solvers.eigen import solve_modes
 from modalink.solvers.threads import small_model_threads
@@ -91,6 +93,17 @@ def damping_model(scene: Scene) -> DampingModel:
     if d.kind == "none":
         return DampingModel("none")
     if d.kind == "rayleigh":
+        if d.alpha != 0.0 or d.beta != 0.0:
+            mats = scene.at().matrices()
+            with np.errstate(all="ignore"):
+                c_max = abs(d.alpha) * abs(mats.M).max() + abs(d.beta) * abs(mats.K).max()
+            if not math.isfinite(float(c_max)):
+                raise SceneError(
+                    scene.file,
+                    "damping.rayleigh",
+                    f"alpha = {d.alpha!r}, beta = {d.beta!r} give a damping matrix "
+                    "C = alpha M + beta K with non-finite entries",
+                )
         return DampingModel("rayleigh", alpha=d.alpha, beta=d.beta, description=d.describe())
     if d.kind == "modal":
         return DampingModel("modal", xi=d.xi[0], description=d.describe())
@@ -193,6 +206,13 @@ def _steps(scene: Scene, req: TransientAnalysis) -> int:
         assert scene.mechanism is not None
         assert req.revolutions is not None
         total = req.revolutions * 2.0 * math.pi / abs(scene.mechanism.drive.omega)
+    check_limit(
+        "steps",
+        total / req.dt,
+        file=scene.file,
+        key="analysis.transient.dt",
+        detail=f"duration {total:g} s / dt {req.dt:g} s",
+    )
     n = int(round(total / req.dt))
     if n < 1:
         raise InputError(f"{scene.file}: analysis.transient: duration {total:g} s is below dt")
@@ -272,14 +292,38 @@ def simulate(
     -------
     SimulationResult
     """
+    fn = "simulate"
+    require_scene(fn, scene)
+    if request is not None and not isinstance(request, TransientAnalysis):
+        raise InputError(
+            f"{fn}: request: expected a TransientAnalysis or None, got {request!r} "
+            f"({type(request).__name__})"
+        )
     req = request if request is not None else scene.analysis.transient
     if req is None:
         raise InputError(f"{scene.file}: simulate needs an [analysis.transient] table")
     chosen: Path = path if path is not None else req.paths[0]
     if chosen not in ("direct", "modal"):
-        raise InputError(f"path must be 'direct' or 'modal', got {chosen!r}")
+        raise InputError(f"{fn}: path: expected 'direct' or 'modal', got {chosen!r}")
+    if initial is not None:
+        require_choice(fn, "initial", initial, ("rest", "static"))
     start_kind = initial or ("static" if scene.mechanism is not None else "rest")
     n_steps = _steps(scene, req)
+    n_series = sum(len(o.dofs) for o in req.outputs)
+    check_limit(
+        "memory_bytes",
+        8.0 * (n_steps + 1) * (n_series + 1),
+        file=scene.file,
+        key="analysis.transient.outputs",
+        detail=f"{n_steps + 1} steps x {n_series} series and the time column of 8 B",
+    )
+    with in_scene(scene, "analysis.transient"):
+        return _simulate(scene, req, chosen, start_kind, n_steps)
+
+
+def _simulate(
+    scene: Scene, req: TransientAnalysis, chosen: Path, start_kind: str, n_steps: int
+) -> SimulationResult:
     damping = damping_model(scene)
     config0 = scene.at()
     mats0 = config0.matrices()

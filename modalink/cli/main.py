@@ -2,22 +2,31 @@
 
 Bad input gives a one-line error naming file, key and value on stderr and exit status 2; a
 numerical failure (no convergence, singular system) a clear message and exit status 3.
-Set ``MODALINK_DEBUG=1`` to see the traceback of an unexpected error.
+SIGINT and SIGTERM end a command with one line and exit status 130 / 143; with ``--json``
+every failure also prints one JSON document ``{"error", "file", "key", "exit"}`` on stdout.
+Output folders are checked before any computation. Set ``MODALINK_DEBUG=1`` to see the
+traceback of an unexpected error.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
+import signal
 import sys
-from collections.abc import Callable, Sequence
+import tempfile
+import threading
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-from modalink.exceptions import InputError, ModalinkError, NumericalError
-from modalink.reports.files import json_default
+from modalink.exceptions import InputError, Interrupted, ModalinkError, NumericalError
+from modalink.reports.files import check_report_folder, json_default
 
 __all__ = ["main"]
 
@@ -50,6 +59,16 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
     return value
 
 
@@ -239,7 +258,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--tolerance", type=_finite_float, default=None, help="relative tolerance")
     p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random start vectors")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the random start vectors")
     p.add_argument("--shapes", action="store_true", help="include mode shapes in the JSON")
 
     p = command("kinematics", "rigid-body positions, velocities, accelerations", _cmd_kinematics)
@@ -260,7 +279,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=_positive_int, default=None, help="number of tracked modes")
     p.add_argument("--solver", choices=("subspace", "arpack", "slepc", "dense"), default="subspace")
     p.add_argument("--cold", action="store_true", help="no warm start from the previous angle")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random start vectors")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the random start vectors")
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
     p = command("compare", "modal vs direct path: error norms against run time", _cmd_compare)
     p.add_argument(
@@ -285,8 +304,158 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Failure(Exception):
+    """A failure to report: the exit status, the one-line message, the file and the key."""
+
+    def __init__(self, status: int, message: str, file: str | None, key: str | None) -> None:
+        self.status = status
+        self.message = message
+        self.file = file
+        self.key = key
+        super().__init__(message)
+
+
+_SIGNAL_EXIT: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
+_received: list[int] = []  # signals received during this run (see _on_signal)
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    _received.append(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def _signals() -> Iterator[None]:
+    """SIGINT and SIGTERM raise in the main thread while a command runs (then restored)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, _on_signal) for s in _SIGNAL_EXIT}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """Point file descriptor 1 at stderr while computing.
+
+    Library messages (LAPACK's ``** On entry to ...``) then never mix with the command's
+    output (one JSON document).
+    """
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        with contextlib.suppress(OSError, ValueError):
+            sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+_FLOATING = ("overflow encountered", "invalid value encountered", "divide by zero encountered")
+
+
+def _report_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """Print modalink's own warnings, one line each; drop numpy's floating-point ones.
+
+    Every result is checked for finiteness (a non-finite one is an error), so numpy's
+    overflow and invalid-value warnings only repeat what the error says.
+    """
+    seen: set[str] = set()
+    for w in caught:
+        text = " ".join(str(w.message).split())
+        if w.category is RuntimeWarning and text.startswith(_FLOATING):
+            continue
+        if text not in seen:
+            seen.add(text)
+            print(f"modalink: warning: {text}", file=sys.stderr)
+
+
+def _check_output(args: argparse.Namespace) -> None:
+    """Refuse an output folder that cannot be written, before any computation (exit 2)."""
+    out = getattr(args, "output", None)
+    if out is None:
+        return
+    option = "-o/--output"
+    if not out.strip():
+        raise InputError(f"{option}: expected a folder path, got {out!r}")
+    path = Path(out)
+    if path.exists() or path.is_symlink():
+        if not path.is_dir():
+            what = "a symlink to a file" if path.is_symlink() else "not a folder"
+            raise InputError(f"{option}: {out!r} is {what}; give a folder")
+        if not _writable(path):
+            raise InputError(f"{option}: folder {out!r} is not writable")
+        if args.command == "run":
+            check_report_folder(path, option)
+        return
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not _writable(parent):
+        raise InputError(f"{option}: cannot create {out!r}: {str(parent)!r} is not writable")
+
+
+def _writable(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (tried: ``os.access`` says yes to root)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=".modalink-probe-"):
+            pass
+    except OSError:
+        return False
+    return True
+
+
+def _failure(exc: BaseException, scene: str) -> _Failure:
+    """The exit status, message, file and key of an exception raised by a command."""
+    if isinstance(exc, KeyboardInterrupt | Interrupted):
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        name = signal.Signals(signum).name
+        return _Failure(_SIGNAL_EXIT[signum], f"interrupted ({name})", scene, None)
+    file = getattr(exc, "file", None)
+    key = getattr(exc, "key", None)
+    if isinstance(exc, NumericalError):
+        text = str(exc)
+        if scene not in text:
+            text = f"{scene}: {text}"
+        return _Failure(EXIT_NUMERICAL, f"numerical failure: {text}", file or scene, key)
+    if isinstance(exc, ModalinkError):  # InputError and the rest: bad input
+        return _Failure(EXIT_INPUT, f"error: {exc}", file or scene, key)
+    if _received:  # a signal turned into another error inside a library (e.g. Pillow)
+        return _failure(Interrupted(_received[-1]), scene)
+    if isinstance(exc, MemoryError):
+        return _Failure(
+            EXIT_INPUT,
+            f"error: {scene}: out of memory ({exc}); the request is too large for this machine",
+            scene,
+            None,
+        )
+    return _Failure(
+        1,
+        f"internal error ({type(exc).__name__}: {exc}); "
+        "rerun with MODALINK_DEBUG=1 for the traceback and report it",
+        scene,
+        None,
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status.
+
+    Bad input exits 2, a numerical failure 3, SIGINT 130 and SIGTERM 143, each with one line
+    on stderr (and, with ``--json``, one JSON document ``{"error", "file", "key", "exit"}``
+    on stdout); nothing is written before the output folder has been checked.
 
     Parameters
     ----------
@@ -295,26 +464,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _parser()
     args = parser.parse_args(argv)
-    try:
-        outcome = args.run(args)
-    except InputError as exc:
-        print(f"modalink: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except NumericalError as exc:
-        print(f"modalink: numerical failure: {exc}", file=sys.stderr)
-        return EXIT_NUMERICAL
-    except ModalinkError as exc:
-        print(f"modalink: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except Exception as exc:  # noqa: BLE001 - never a traceback for users
-        if os.environ.get("MODALINK_DEBUG"):
-            raise
-        print(
-            f"modalink: internal error ({type(exc).__name__}: {exc}); "
-            "rerun with MODALINK_DEBUG=1 for the traceback and report it",
-            file=sys.stderr,
-        )
-        return 1
+    del _received[:]
+    outcome: Outcome | None = None
+    failure: _Failure | None = None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            with _signals():
+                try:
+                    with _stdout_to_stderr():
+                        _check_output(args)
+                        outcome = args.run(args)
+                except (Exception, KeyboardInterrupt, Interrupted) as exc:
+                    if os.environ.get("MODALINK_DEBUG") and not isinstance(exc, ModalinkError):
+                        raise
+                    failure = _failure(exc, args.scene)
+        except (KeyboardInterrupt, Interrupted) as exc:  # between the handlers' install/restore
+            failure = _failure(exc, args.scene)
+    _report_warnings(caught)
+    if failure is not None:
+        print(f"modalink: {failure.message}", file=sys.stderr)
+        if args.json:
+            doc = {
+                "error": failure.message.removeprefix("error: "),
+                "file": failure.file,
+                "key": failure.key,
+                "exit": failure.status,
+            }
+            sys.stdout.write(json.dumps(doc) + "\n")
+        return failure.status
+    assert outcome is not None
     if args.json:
         sys.stdout.write(json.dumps(outcome.document, default=json_default) + "\n")
     else:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from modalink.reports.files import write_text
+from modalink.reports.files import staged_folder, write_text
 from modalink.reports.sweep import write_sweep
 from modalink.reports.transient import plot_histories, write_simulation
 from modalink.scene.types import Scene
@@ -228,7 +228,19 @@ def _stability(result: RunResult, files: dict[str, Path]) -> str:
 
 
 def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Path]:
-    """Write every figure and table of ``result`` and ``report.html`` into ``out_dir``."""
+    """Write every figure and table of ``result`` and ``report.html`` into ``out_dir``.
+
+    The folder is a unit: everything is written into a staging folder beside ``out_dir``,
+    which then replaces ``out_dir`` as a whole (:func:`~modalink.reports.files.staged_folder`);
+    an interrupted or failed write leaves the previous folder as it was.
+    """
+    target = Path(out_dir)
+    with staged_folder(target) as staging:
+        written = _write_files(scene, result, staging)
+    return {k: target / p.relative_to(staging) for k, p in written.items()}
+
+
+def _write_files(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Path]:
     files: dict[str, Path] = {}
     if result.modes is not None:
         from modalink.exceptions import BackendMissingError

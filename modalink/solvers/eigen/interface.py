@@ -27,6 +27,7 @@ from modalink.exceptions import (
     InputError,
     SingularSystemError,
 )
+from modalink.limits import check_limit
 from modalink.solvers.eigen._linalg import factorize, m_orthonormalize, shifted
 from modalink.solvers.eigen._types import FloatArray, ProblemInfo, RawSolution, RngLike
 from modalink.solvers.eigen.certificate import Certificate, certify, normalize
@@ -35,6 +36,8 @@ __all__ = ["DEFAULT_SEED", "SOLVERS", "SYMMETRY_RTOL", "Modes", "problem_info", 
 
 #: Backend names accepted by :func:`solve_modes`.
 SOLVERS: tuple[str, ...] = ("subspace", "arpack", "slepc", "dense")
+DENSE_ARRAYS = 4
+"""n x n arrays of 8 B the dense backend holds at once (K, M, the eigenvectors, LAPACK work)."""
 #: Relative tolerance of the symmetry check, ``max|A - A^T| <= rtol * max|A|``.
 SYMMETRY_RTOL = 1e-10
 #: Seed of the start vectors when ``rng`` is None (results are reproducible by default).
@@ -122,6 +125,14 @@ class Modes:
 
 
 def _as_csr(A: Any, name: str) -> sp.csr_matrix:
+    dtype = getattr(A, "dtype", None)
+    if dtype is not None and not (
+        np.issubdtype(dtype, np.floating) or np.issubdtype(dtype, np.integer)
+    ):
+        raise InputError(
+            f"{name} must be a real matrix (the eigenproblem is real symmetric), got dtype "
+            f"{dtype}; an imaginary part would be dropped"
+        )
     if sp.issparse(A):
         out = sp.csr_matrix(A, dtype=float)
     elif isinstance(A, np.ndarray):
@@ -451,6 +462,14 @@ def solve_modes(
     if np.any(k_diag < 0):
         i = int(np.flatnonzero(k_diag < 0)[0])
         raise InputError(f"K is not positive semi-definite: K[{i}, {i}] = {k_diag[i]!r} < 0")
+    if solver == "dense":
+        check_limit(
+            "memory_bytes",
+            DENSE_ARRAYS * 8.0 * n**2,
+            file="solve_modes",
+            key="solver",
+            detail=f"the dense solver on {n} DOFs ({DENSE_ARRAYS} n x n arrays of 8 B)",
+        )
     info = problem_info(Kc, Mc)
     count = int(count)
     if info.finite_size == 0:
