@@ -24,7 +24,7 @@ import pytest
 import scipy.sparse as sp
 
 from modalink.analyses.modes import modal_analysis
-from modalink.analyses.run import RunResult
+from modalink.analyses.run import RunResult, run
 from modalink.analyses.summary import summarize
 from modalink.analyses.sweep import sweep
 from modalink.analyses.transient import simulate
@@ -241,6 +241,13 @@ def test_huge_sweep_count_names_file():
     with pytest.raises(SceneError, match="analysis.sweep: count 1000000 exceeds") as info:
         sweep(load_scene(FOURBAR), stop_deg=3.0, count=1_000_000)
     assert info.value.file == str(FOURBAR)
+
+
+def test_transient_modal_count_names_key(tmp_path):
+    text = frame_text(extra=TRANSIENT + "modal = { count = 100000 }\n")
+    with pytest.raises(SceneError, match="modes asked, the model has 63 finite modes") as info:
+        simulate(parse_scene(text, file="f.toml"), "modal")
+    assert (info.value.file, info.value.key) == ("f.toml", "analysis.transient.modal.count")
 
 
 def test_huge_outputs_refused(monkeypatch):
@@ -501,6 +508,13 @@ def test_simulate_bogus_initial():
     scene = parse_scene(frame_text(extra=TRANSIENT))
     with pytest.raises(InputError, match="initial: expected one of 'rest', 'static', got 'bogus'"):
         simulate(scene, "direct", initial="bogus")  # type: ignore[arg-type]
+
+
+def test_run_wrong_types(tmp_path):
+    with pytest.raises(InputError, match="run: scene: expected a Scene"):
+        run(str(FRAME), tmp_path)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="out_dir: expected a folder path, got ''"):
+        run(load_scene(FRAME), "")
 
 
 def test_kinematics_wrong_types():

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import re
 from collections.abc import Iterator
 from typing import Any
 
@@ -18,6 +19,12 @@ import numpy as np
 
 from modalink.exceptions import InputError, SceneError, StabilityError
 from modalink.scene.types import Scene
+
+_KEY = re.compile(
+    r"^((?:analysis|damping|model|materials|sections|elements|mechanism)"
+    r"[\w.\[\]-]*): (.*)$",
+    re.DOTALL,
+)
 
 __all__ = ["in_scene", "require_choice", "require_int", "require_number", "require_scene"]
 
@@ -80,6 +87,9 @@ def in_scene(scene: Scene, key: str) -> Iterator[None]:
     except InputError as exc:
         text = str(exc)
         prefix = f"{scene.file}: "
-        if text.startswith(prefix):  # names the file already, not the key
+        if text.startswith(prefix):  # names the file already, perhaps the key too
             text = text[len(prefix) :]
+            named = _KEY.match(text)
+            if named is not None:
+                key, text = named.group(1), named.group(2)
         raise SceneError(scene.file, key, text) from exc

@@ -12,16 +12,19 @@ Stages, each only when its table is present in the scene:
 from __future__ import annotations
 
 import functools
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from modalink.analyses._entry import require_scene
 from modalink.analyses.modes import ModalAnalysis, modal_analysis
 from modalink.analyses.summary import ModelSummary, summarize
 from modalink.analyses.sweep import SweepResult, sweep
 from modalink.analyses.transient import SimulationResult, simulate
+from modalink.exceptions import InputError
 from modalink.scene.types import Scene
 
 if TYPE_CHECKING:
@@ -102,6 +105,9 @@ def run(scene: Scene, out_dir: str | Path, progress: Progress | None = None) -> 
     """
     from modalink.reports.html import write_report
 
+    require_scene("run", scene)
+    if not isinstance(out_dir, str | os.PathLike) or not str(out_dir).strip():
+        raise InputError(f"run: out_dir: expected a folder path, got {out_dir!r}")
     out = Path(out_dir)
     say = progress or (lambda _msg: None)
     seconds: dict[str, float] = {}
