@@ -237,6 +237,12 @@ def test_huge_mode_count_names_key(capsys):
     assert f"{FRAME}: count: count = 100000 exceeds the 63 finite modes" in line
 
 
+def test_sweep_bounds_name_file_and_key():
+    with pytest.raises(SceneError, match="stop_deg: 5.0 is below start_deg 10.0") as info:
+        sweep(load_scene(FOURBAR), start_deg=10.0, stop_deg=5.0)
+    assert info.value.file == str(FOURBAR)
+
+
 def test_huge_sweep_count_names_file():
     with pytest.raises(SceneError, match="analysis.sweep: count 1000000 exceeds") as info:
         sweep(load_scene(FOURBAR), stop_deg=3.0, count=1_000_000)

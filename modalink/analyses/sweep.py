@@ -33,7 +33,7 @@ from modalink.analyses._entry import (
     require_number,
     require_scene,
 )
-from modalink.exceptions import InputError
+from modalink.exceptions import InputError, SceneError
 from modalink.limits import check_limit
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
@@ -250,6 +250,7 @@ def sweep(
         raise InputError(f"{scene.file}: a sweep needs a [mechanism] (crank positions)")
     req = scene.analysis.sweep
     step_key = "step_deg" if step_deg is not None else "analysis.sweep.step_deg"
+    stop_key = "stop_deg" if stop_deg is not None else "analysis.sweep.stop_deg"
     start_deg = start_deg if start_deg is not None else (req.start_deg if req else 0.0)
     stop_deg = stop_deg if stop_deg is not None else (req.stop_deg if req else 357.0)
     step_deg = step_deg if step_deg is not None else (req.step_deg if req else 3.0)
@@ -265,14 +266,19 @@ def sweep(
         raise InputError(f"{fn}: warm_start: expected True or False, got {warm_start!r}")
     if progress is not None and not callable(progress):
         raise InputError(f"{fn}: progress: expected a callable or None, got {progress!r}")
-    if stop_deg >= start_deg:
-        check_limit(
-            "positions",
-            math.floor((stop_deg - start_deg) / step_deg) + 1.0,
-            file=scene.file,
-            key=step_key,
-            detail=f"{start_deg:g} .. {stop_deg:g} deg in steps of {step_deg:g} deg",
+    if stop_deg < start_deg:
+        raise SceneError(
+            scene.file,
+            stop_key,
+            f"{stop_deg!r} is below start_deg {start_deg!r}",
         )
+    check_limit(
+        "positions",
+        math.floor((stop_deg - start_deg) / step_deg) + 1.0,
+        file=scene.file,
+        key=step_key,
+        detail=f"{start_deg:g} .. {stop_deg:g} deg in steps of {step_deg:g} deg",
+    )
     angles = sweep_angles(start_deg, stop_deg, step_deg)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
