@@ -127,17 +127,26 @@ def staged_folder(path: str | Path) -> Iterator[Path]:
         os.chmod(staging, 0o777 & ~umask)  # mkdtemp creates 0700; folders get the usual mode
         yield staging
         old = staging.with_name(staging.name.replace(".staging-", ".old-", 1))
-        blocked = {signal.SIGINT, signal.SIGTERM}
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-        try:
+        with _signals_blocked():
             if target.is_dir():
                 os.rename(target, old)
             os.rename(staging, target)
             shutil.rmtree(old, ignore_errors=True)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _signals_blocked() -> Iterator[None]:
+    """SIGINT and SIGTERM held back (delivered on exit) where the platform can block them."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - Windows
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:
