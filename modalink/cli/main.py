@@ -304,15 +304,14 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Failure(Exception):
+@dataclass(frozen=True)
+class _Failure:
     """A failure to report: the exit status, the one-line message, the file and the key."""
 
-    def __init__(self, status: int, message: str, file: str | None, key: str | None) -> None:
-        self.status = status
-        self.message = message
-        self.file = file
-        self.key = key
-        super().__init__(message)
+    status: int
+    message: str
+    file: str | None
+    key: str | None
 
 
 _SIGNAL_EXIT: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
