@@ -423,9 +423,14 @@ def test_unrepresentable_numbers_name_file_and_key(capsys, tmp_path, edit, key):
 
 def test_negative_seed_is_exit_2(capsys):
     with pytest.raises(SystemExit) as info:
-        main(["modes", str(FRAME), "--seed", "-1"])
+        main(["modes", str(FRAME), "--seed", "-1", "--json"])
     assert info.value.code == 2
-    assert "expected an integer >= 0, got '-1'" in capsys.readouterr().err
+    cap = capsys.readouterr()
+    assert one_line(cap.err) == (
+        "modalink modes: error: argument --seed: expected an integer >= 0, got '-1' "
+        "(see modalink modes --help)"
+    )
+    assert json.loads(cap.out)["exit"] == 2
 
 
 def test_scene_without_supports_names_file(capsys, tmp_path):

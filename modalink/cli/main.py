@@ -23,7 +23,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from modalink.exceptions import InputError, Interrupted, ModalinkError, NumericalError
 from modalink.reports.files import check_report_folder, json_default
@@ -230,10 +230,25 @@ def _cmd_compare(args: argparse.Namespace) -> Outcome:
     return Outcome(result.to_json(), text)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2), and the JSON error document after ``--json``."""
+
+    json_errors = False  # set by main() when the arguments ask for --json
+
+    def error(self, message: str) -> NoReturn:
+        """Print one line (and with ``--json`` one JSON document) and exit with status 2."""
+        line = f"{self.prog}: error: {message} (see {self.prog} --help)"
+        print(line, file=sys.stderr)
+        if _Parser.json_errors:
+            doc = {"error": message, "file": None, "key": None, "exit": EXIT_INPUT}
+            sys.stdout.write(json.dumps(doc) + "\n")
+        raise SystemExit(EXIT_INPUT)
+
+
 def _parser() -> argparse.ArgumentParser:
     from modalink import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="modalink",
         description="Elastic dynamics of linkage mechanisms: frequencies, modes and transients.",
     )
@@ -462,7 +477,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         Arguments without the program name (default: ``sys.argv[1:]``).
     """
     parser = _parser()
-    args = parser.parse_args(argv)
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    _Parser.json_errors = "--json" in arguments
+    args = parser.parse_args(arguments)
     del _received[:]
     outcome: Outcome | None = None
     failure: _Failure | None = None
