@@ -243,10 +243,21 @@ def test_sweep_bounds_name_file_and_key():
     assert info.value.file == str(FOURBAR)
 
 
-def test_huge_sweep_count_names_file():
-    with pytest.raises(SceneError, match="analysis.sweep: count 1000000 exceeds") as info:
-        sweep(load_scene(FOURBAR), stop_deg=3.0, count=1_000_000)
-    assert info.value.file == str(FOURBAR)
+@pytest.mark.parametrize("count", [100, 10**15])
+def test_huge_sweep_count_names_file_and_key(count):
+    # the four-bar has fewer than 100 DOFs; 10**15 would ask for petabytes of result arrays
+    with pytest.raises(SceneError, match=f"count = {count} exceeds the") as info:
+        sweep(load_scene(FOURBAR), stop_deg=3.0, count=count)
+    assert (info.value.file, info.value.key) == (str(FOURBAR), "count")
+
+
+def test_dense_limit_inside_an_analysis_names_the_scene(monkeypatch):
+    # the modal damping of the direct path solves every mode densely (analyses/transient.py)
+    monkeypatch.setenv("MODALINK_MAX_MEMORY_GB", "1e-5")  # 10.7 kB < 4 x 63^2 x 8 B = 127 kB
+    text = frame_text((r"^rayleigh = .*$", "modal = { xi = 0.02 }"), extra=TRANSIENT)
+    with pytest.raises(LimitError, match="the dense solver on 63 DOFs") as info:
+        simulate(parse_scene(text, file="f.toml"), "direct")
+    assert (info.value.file, info.value.key) == ("f.toml", "analysis.transient")
 
 
 def test_transient_modal_count_names_key(tmp_path):

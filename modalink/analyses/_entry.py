@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from modalink.exceptions import InputError, SceneError, StabilityError
+from modalink.exceptions import InputError, LimitError, SceneError, StabilityError
 from modalink.scene.types import Scene
 
 _KEY = re.compile(
@@ -82,6 +82,17 @@ def in_scene(scene: Scene, key: str) -> Iterator[None]:
     """
     try:
         yield
+    except LimitError as exc:  # from a layer that knows no file (e.g. solve_modes)
+        if exc.file == scene.file:
+            raise
+        raise LimitError(
+            scene.file,
+            key,
+            exc.message,
+            estimate=exc.estimate,
+            limit=exc.limit,
+            variable=exc.variable,
+        ) from exc
     except (SceneError, StabilityError):
         raise
     except InputError as exc:

@@ -249,6 +249,7 @@ def sweep(
     if scene.mechanism is None:
         raise InputError(f"{scene.file}: a sweep needs a [mechanism] (crank positions)")
     req = scene.analysis.sweep
+    count_given = count is not None
     step_key = "step_deg" if step_deg is not None else "analysis.sweep.step_deg"
     stop_key = "stop_deg" if stop_deg is not None else "analysis.sweep.stop_deg"
     start_deg = start_deg if start_deg is not None else (req.start_deg if req else 0.0)
@@ -280,6 +281,13 @@ def sweep(
         detail=f"{start_deg:g} .. {stop_deg:g} deg in steps of {step_deg:g} deg",
     )
     angles = sweep_angles(start_deg, stop_deg, step_deg)
+    n_free = scene.at().dofmap.n_free
+    if count > n_free:  # before the (angles x count) arrays are allocated
+        raise SceneError(
+            scene.file,
+            "count" if count_given else "analysis.sweep.count",
+            f"count = {count} exceeds the {n_free} DOFs of the model",
+        )
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
 
@@ -287,7 +295,7 @@ def sweep(
     from modalink.kinematics import MechanismSolver
 
     states = MechanismSolver(scene).sweep(np.radians(angles))
-    with small_model_threads(scene.at().dofmap.n_free), in_scene(scene, "analysis.sweep"):
+    with small_model_threads(n_free), in_scene(scene, "analysis.sweep"):
         return _sweep_loop(
             scene, angles, states, count, guard, solver, warm_start, tolerance, rng, progress, t0
         )
