@@ -36,9 +36,10 @@ from __future__ import annotations
 from typing import Literal, get_args
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from modalink.exceptions import InputError
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "BeamTheory",
@@ -53,7 +54,6 @@ __all__ = [
 BeamTheory = Literal["euler-bernoulli", "timoshenko"]
 MassType = Literal["consistent", "lumped"]
 
-FloatArray = NDArray[np.float64]
 
 #: Smallest admissible |sin| of the angle between ``vecxz`` and the element axis.
 PARALLEL_TOLERANCE = 1e-9

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from modalink.kinematics.rotations import cross, perpendicular_pair
 from modalink.scene.types import Scene
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "ConstraintStructure",
@@ -52,7 +53,6 @@ __all__ = [
     "revolute_nodes",
 ]
 
-FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 

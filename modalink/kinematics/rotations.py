@@ -7,11 +7,10 @@ Rotations are 3×3 matrices acting on column vectors; an incremental rotation ve
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+
+from modalink.vocabulary import FloatArray
 
 __all__ = ["cross", "orthonormalize", "perpendicular_pair", "rotation_vector_to_matrix", "skew"]
-
-FloatArray = NDArray[np.float64]
 
 
 def cross(a: FloatArray, b: FloatArray) -> FloatArray:

@@ -44,7 +44,6 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from modalink.exceptions import InputError, KinematicsError
@@ -52,10 +51,9 @@ from modalink.kinematics.constraints import ConstraintStructure, body_nodes, bui
 from modalink.kinematics.rotations import orthonormalize, rotation_vector_to_matrix
 from modalink.kinematics.state import KinematicState, MechanismLayout
 from modalink.scene.types import Scene
+from modalink.vocabulary import FloatArray
 
 __all__ = ["MechanismSolver", "NearSingularWarning", "SolverOptions", "kinematics"]
-
-FloatArray = NDArray[np.float64]
 
 
 class NearSingularWarning(RuntimeWarning):

@@ -12,10 +12,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.kinematics.rotations import cross
+from modalink.vocabulary import FloatArray
 
 __all__ = ["KinematicState", "MechanismLayout", "NodeBodyMotion"]
 
-FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 

@@ -29,10 +29,10 @@ from collections.abc import Callable
 from typing import Literal, NamedTuple, get_args
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.optimize import brentq
 
 from modalink.exceptions import ConvergenceError, InputError
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "BoundaryCondition",
@@ -55,7 +55,6 @@ BoundaryCondition = Literal[
     "clamped-free", "clamped-clamped", "pinned-pinned", "free-free", "clamped-pinned"
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Sweep step of the root search, in radians of the (dominant) wave phase βL.
 _SWEEP_STEP = math.pi / 32.0

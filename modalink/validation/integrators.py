@@ -43,6 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.exceptions import InputError
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "NewmarkFamilyScheme",
@@ -61,7 +62,6 @@ __all__ = [
     "spectral_radius",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: imaginary part (relative to the modulus) below which a root is taken as real
 _REAL_ROOT_TOL = 1e-12

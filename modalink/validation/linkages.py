@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.exceptions import InputError
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "FourBar",
@@ -61,7 +62,6 @@ __all__ = [
     "slider_crank",
 ]
 
-FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 Branch = Literal[1, -1]
 

@@ -46,6 +46,7 @@ from modalink.solvers.time import (
     highest_frequency,
 )
 from modalink.validation.integrators import fit_principal_root, sdof_characteristics
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "DEFAULT_DT_OVER_T",
@@ -61,7 +62,6 @@ __all__ = [
     "scene_study",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: default ``dt/T`` grid of the closed-form curves (log-spaced, 1e-3 .. 1e2)
 DEFAULT_DT_OVER_T: FloatArray = np.logspace(-3.0, 2.0, 101)

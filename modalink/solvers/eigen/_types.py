@@ -9,9 +9,10 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from modalink.vocabulary import FloatArray
+
 __all__ = ["FloatArray", "ProblemInfo", "RawSolution", "RngLike"]
 
-FloatArray = NDArray[np.float64]
 RngLike = np.random.Generator | int | None
 
 

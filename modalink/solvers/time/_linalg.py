@@ -16,6 +16,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.exceptions import InputError, SingularSystemError
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "Factorized",
@@ -28,7 +29,6 @@ __all__ = [
     "read_only",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: normwise backward error above which the no-pivoting factorization is redone with pivoting
 _BACKWARD_ERROR_TOL = 1e-10

@@ -54,6 +54,7 @@ from modalink.solvers.time._linalg import (
     read_only,
 )
 from modalink.solvers.time.spectrum import highest_frequency
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "LinearSystem",
@@ -64,8 +65,6 @@ __all__ = [
     "TimeIntegrator",
     "initial_acceleration",
 ]
-
-FloatArray: TypeAlias = NDArray[np.float64]
 
 
 @runtime_checkable

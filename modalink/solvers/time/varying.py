@@ -42,10 +42,10 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numpy.typing import NDArray
 
 from modalink.exceptions import InputError, NumericalError
 from modalink.solvers.time.newmark import NewmarkConstants
+from modalink.vocabulary import FloatArray
 
 __all__ = [
     "ModalBasis",
@@ -54,8 +54,6 @@ __all__ = [
     "direct_varying",
     "modal_varying",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
