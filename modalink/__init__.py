@@ -2,7 +2,8 @@
 
 One beam finite-element model of a mechanism feeds a modal path (certified eigen-solutions,
 modal superposition) and a direct path (Newmark integration). The public API mirrors the CLI
-(INTERFACE §3); every verb returns an immutable result with ``to_json()``:
+(INTERFACE §3); every verb returns an immutable result with ``to_json()``. This package is
+the facade, the top of the layer order (``tests/test_layers.py``): it composes every layer.
 
 >>> import modalink
 >>> scene = modalink.load_scene("examples/paper_linkage.toml")  # doctest: +SKIP
@@ -11,42 +12,87 @@ modal superposition) and a direct path (Newmark integration). The public API mir
 >>> modalink.sweep(scene), modalink.simulate(scene, "modal")     # doctest: +SKIP
 """
 
+from collections.abc import Callable
+from pathlib import Path
+
+# ``modalink.kinematics`` is the subpackage, itself callable: ``modalink.kinematics(scene,
+# theta)`` is :func:`modalink.kinematics.kinematics` (INTERFACE §3), and
+# ``modalink.kinematics.MechanismSolver`` is the solver class. No function shadows it here.
+import modalink.kinematics as kinematics
 from modalink.analyses import ModalAnalysis, ModelSummary, modal_analysis, summarize
-from modalink.analyses.run import RunResult, run
+from modalink.analyses.compare import Comparison, compare
+from modalink.analyses.run import RunResult, run_analyses
 from modalink.analyses.sweep import SweepResult, sweep
 from modalink.analyses.transient import SimulationResult, simulate
+from modalink.assembly import CheckedScene, load_scene, parse_scene
 from modalink.exceptions import (
     BackendMissingError,
     CertificateError,
     ConvergenceError,
     InputError,
     KinematicsError,
+    ModalinkError,
+    NumericalError,
     SceneError,
     SingularSystemError,
+    StabilityError,
 )
-from modalink.kinematics import KinematicState, kinematics
-from modalink.scene import Scene, load_scene, parse_scene
+from modalink.kinematics import KinematicState
+from modalink.reports import write_report
+from modalink.scene import Scene
 from modalink.solvers.eigen import Modes, solve_modes
-from modalink.validation.compare import Comparison, compare
 
 __version__ = "0.1.0"
+
+Progress = Callable[[str], None]
+
+
+def run(scene: Scene, out_dir: str | Path, *, progress: Progress | None = None) -> RunResult:
+    """Run the scene's analyses and write the report ``out_dir/report.html`` with its figures.
+
+    The composition of :func:`modalink.analyses.run.run_analyses` (computes, writes nothing)
+    and :func:`modalink.reports.write_report` (writes).
+
+    Parameters
+    ----------
+    scene
+        The scene.
+    out_dir
+        Output folder (created if missing).
+    progress
+        Called with a short message as each stage starts (the last is ``"report"``).
+
+    Returns
+    -------
+    RunResult
+        The results, with ``files``: the written files by name (``report`` is the HTML page).
+    """
+    result = run_analyses(scene, progress=progress)
+    if progress is not None:
+        progress("report")
+    return write_report(result, out_dir)
+
 
 __all__ = [
     "BackendMissingError",
     "CertificateError",
+    "CheckedScene",
     "Comparison",
     "ConvergenceError",
     "InputError",
     "KinematicState",
     "KinematicsError",
     "ModalAnalysis",
+    "ModalinkError",
     "ModelSummary",
     "Modes",
+    "NumericalError",
     "RunResult",
     "Scene",
     "SceneError",
     "SimulationResult",
     "SingularSystemError",
+    "StabilityError",
     "SweepResult",
     "compare",
     "kinematics",
@@ -54,8 +100,10 @@ __all__ = [
     "modal_analysis",
     "parse_scene",
     "run",
+    "run_analyses",
     "simulate",
     "solve_modes",
     "summarize",
     "sweep",
+    "write_report",
 ]

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from modalink import load_scene
 from modalink.cli.main import main
-from modalink.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "paper_linkage.toml"

@@ -10,17 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modalink.analyses.transient import simulate
-from modalink.exceptions import InputError
-from modalink.reports.compare import write_compare
-from modalink.scene import load_scene, parse_scene
-from modalink.validation.compare import (
+from modalink import load_scene, parse_scene
+from modalink.analyses.compare import (
     ERROR_LEVELS,
     CompareGrid,
     Comparison,
     compare,
     error_norms,
 )
+from modalink.analyses.transient import simulate
+from modalink.exceptions import InputError
+from modalink.reports.compare import write_compare
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "paper_linkage.toml"

@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg
 from builders import element, header, nodes_table, support
 
-from modalink.scene import parse_scene
+from modalink import parse_scene
 from modalink.solvers.eigen import solve_modes
 from modalink.validation import beams
 

@@ -18,8 +18,8 @@ import scipy.linalg
 import scipy.sparse as sp
 from builders import STEEL, cantilever, element, header, nodes_table
 
+from modalink import parse_scene
 from modalink.exceptions import SingularSystemError
-from modalink.scene import parse_scene
 from modalink.solvers.eigen import solve_modes
 from modalink.solvers.eigen.interface import problem_info
 from modalink.validation import beams

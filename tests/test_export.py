@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from modalink import load_scene
 from modalink.analyses.modes import modal_analysis
 from modalink.exceptions import InputError
 from modalink.reports.export import write_history_vtk, write_mode_gif, write_modes_vtk
-from modalink.scene import load_scene
 
 meshio = pytest.importorskip("meshio", reason="VTK export needs the export extra (meshio)")
 

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from modalink import load_scene
 from modalink.analyses.transient import simulate
 from modalink.exceptions import InputError, KinematicsError, SingularSystemError, StabilityError
 from modalink.kinematics import MechanismSolver, NearSingularWarning
-from modalink.scene import Damping, load_scene
+from modalink.scene import Damping
 from modalink.scene.types import Support
 from modalink.solvers.eigen import solve_modes
 from modalink.solvers.time import (

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modalink.scene import load_scene, parse_scene
+from modalink import load_scene, parse_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 

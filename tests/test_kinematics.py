@@ -22,6 +22,7 @@ from builders import element, header, nodes_table, rotation_matrix
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from modalink import load_scene, parse_scene
 from modalink.exceptions import InputError, KinematicsError, SceneError
 from modalink.kinematics import (
     KinematicState,
@@ -31,7 +32,7 @@ from modalink.kinematics import (
     check_assembly,
     kinematics,
 )
-from modalink.scene import Scene, load_scene, parse_scene
+from modalink.scene import Scene
 from modalink.validation import linkages as lk
 
 SCENES = Path(__file__).parent / "scenes" / "kinematics"

@@ -26,9 +26,9 @@ from builders import (
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from modalink import parse_scene
 from modalink.elements.sections import rectangle
 from modalink.exceptions import SingularSystemError
-from modalink.scene import parse_scene
 from modalink.validation import beams
 
 E, NU, RHO = 2.0e11, 0.3, 7850.0

@@ -8,10 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from modalink.analyses.run import run
+from modalink import load_scene, parse_scene, run
 from modalink.cli.main import main
 from modalink.reports.html import SECTIONS
-from modalink.scene import load_scene, parse_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 FRAME = ROOT / "tests" / "scenes" / "frame.toml"

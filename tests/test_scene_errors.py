@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from modalink import parse_scene
 from modalink.cli.main import main
 from modalink.exceptions import SceneError
-from modalink.scene import parse_scene
 
 VALID = """
 format = "modalink-scene/1"

@@ -11,9 +11,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from modalink import load_scene
+from modalink.analyses.stability import (
+    default_schemes,
+    integrator_study,
+    measure_sdof,
+    scene_study,
+)
 from modalink.exceptions import InputError
 from modalink.reports.stability import write_stability
-from modalink.scene import load_scene
 from modalink.solvers.time import (
     HHT,
     CentralDifference,
@@ -25,12 +31,6 @@ from modalink.solvers.time import (
 from modalink.validation.integrators import (
     average_acceleration_period_elongation,
     sdof_characteristics,
-)
-from modalink.validation.stability import (
-    default_schemes,
-    integrator_study,
-    measure_sdof,
-    scene_study,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from modalink import load_scene
 from modalink.analyses.sweep import sweep, sweep_angles
 from modalink.cli.main import main
 from modalink.exceptions import InputError
 from modalink.reports.sweep import write_sweep
-from modalink.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "paper_linkage.toml"

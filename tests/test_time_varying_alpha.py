@@ -22,9 +22,9 @@ import scipy.sparse as sp
 from test_time_support import chain, modes, sdof
 from test_transient import rel_error, with_transient
 
+from modalink import load_scene
 from modalink.analyses.transient import simulate
 from modalink.exceptions import InputError
-from modalink.scene import load_scene
 from modalink.solvers.time import (
     HHT,
     GeneralizedAlpha,

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from modalink import load_scene
 from modalink.analyses.transient import simulate
 from modalink.cli.main import main
 from modalink.exceptions import InputError
 from modalink.reports.transient import write_simulation
-from modalink.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "paper_linkage.toml"
@@ -41,7 +41,7 @@ def paper():
 
 @pytest.fixture(scope="module")
 def frame():
-    from modalink.scene import parse_scene
+    from modalink import parse_scene
 
     text = FRAME.read_text() + (
         "[analysis.transient]\ndt = 0.0005\nduration = 0.05\n"

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from modalink.assembly.configuration import configure
 from modalink.scene.types import DOF_NAMES, Scene
 from modalink.solvers.eigen import Modes, solve_modes
 
@@ -90,7 +91,7 @@ def modal_analysis(
     count = count if count is not None else (req.count if req else 10)
     solver = solver if solver is not None else (req.solver if req else "subspace")
     tolerance = tolerance if tolerance is not None else (req.tolerance if req else 1e-10)
-    config = scene.at(angle)
+    config = configure(scene, angle)
     mats = config.matrices(check=True)
     modes = solve_modes(
         mats.K,

@@ -1,11 +1,15 @@
-"""``modalink run``: every analysis the scene asks for (and nothing else), then the report.
+"""``modalink run``: every analysis the scene asks for (and nothing else).
+
+:func:`run_analyses` computes and returns an immutable :class:`RunResult`; it writes nothing.
+The report is written one layer up, by :func:`modalink.reports.write_report`; ``modalink.run``
+and the ``modalink run`` command compose the two.
 
 Stages, each only when its table is present in the scene:
 
 * ``[analysis.modes]`` — the certified modes at θ0;
 * ``[analysis.sweep]`` — frequencies per crank position (needs ``[mechanism]``);
 * ``[analysis.transient]`` — the time histories of every requested path; when both paths are
-  asked for, also their comparison over a grid of methods (:mod:`modalink.validation.compare`)
+  asked for, also their comparison over a grid of methods (:mod:`modalink.analyses.compare`)
   and the stability study of the integrators and of the scene at its Δt.
 """
 
@@ -16,38 +20,41 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from modalink.analyses import stability as stability_study
+from modalink.analyses.compare import Comparison, compare
 from modalink.analyses.modes import ModalAnalysis, modal_analysis
 from modalink.analyses.summary import ModelSummary, summarize
 from modalink.analyses.sweep import SweepResult, sweep
 from modalink.analyses.transient import SimulationResult, simulate
 from modalink.scene.types import Scene
 
-if TYPE_CHECKING:
-    from modalink.validation.compare import Comparison
-
-__all__ = ["RunResult", "run"]
+__all__ = ["RunResult", "run_analyses"]
 
 Progress = Callable[[str], None]
 
 
 @dataclass(frozen=True)
 class RunResult:
-    """Everything ``modalink run`` computed, and the files it wrote.
+    """Everything ``modalink run`` computed, and (once the report is written) its files.
 
     Attributes
     ----------
+    scene
+        The scene analysed.
     summary
         The model summary.
     modes, sweep, transients, comparison, stability
         Each stage's result, or ``None`` / empty when the scene did not ask for it.
     files
-        Written files by name (``report`` is the HTML page).
+        Written files by name (``report`` is the HTML page); empty until
+        :func:`modalink.reports.write_report` returns the result with its files.
     seconds
         Per stage wall time.
     """
 
+    scene: Scene
     summary: ModelSummary
     modes: ModalAnalysis | None
     sweep: SweepResult | None
@@ -84,25 +91,21 @@ class RunResult:
         return doc
 
 
-def run(scene: Scene, out_dir: str | Path, progress: Progress | None = None) -> RunResult:
-    """Run the scene's analyses and write the report ``out_dir/report.html`` with its figures.
+def run_analyses(scene: Scene, *, progress: Progress | None = None) -> RunResult:
+    """Run the scene's analyses; nothing is written.
 
     Parameters
     ----------
     scene
         The scene.
-    out_dir
-        Output folder (created if missing).
     progress
         Called with a short message as each stage starts.
 
     Returns
     -------
     RunResult
+        With ``files`` empty; :func:`modalink.reports.write_report` writes the report.
     """
-    from modalink.reports.html import write_report
-
-    out = Path(out_dir)
     say = progress or (lambda _msg: None)
     seconds: dict[str, float] = {}
 
@@ -127,29 +130,16 @@ def run(scene: Scene, out_dir: str | Path, progress: Progress | None = None) -> 
             for path in req.paths
         )
         if len(req.paths) == 2:
-            from modalink.validation.compare import compare
-
             comparison = stage("compare", lambda: compare(scene))
         stability = stage("stability", lambda: _stability(scene))
-    result = RunResult(
-        summary=summary,
-        modes=modes,
-        sweep=swept,
-        transients=transients,
-        comparison=comparison,
-        stability=stability,
-        seconds=seconds,
-    )
-    say("report")
-    files = write_report(scene, result, out)
     return RunResult(
+        scene=scene,
         summary=summary,
         modes=modes,
         sweep=swept,
         transients=transients,
         comparison=comparison,
         stability=stability,
-        files=files,
         seconds=seconds,
     )
 
@@ -158,8 +148,6 @@ def _stability(scene: Scene) -> Any:
     """The integrator study and the scene study at the scene's Δt."""
     import numpy as np
 
-    from modalink.validation import stability
-
-    integrators = stability.integrator_study(dt_over_T=np.logspace(-3, 2, 101))
-    at_scene = stability.scene_study(scene)
+    integrators = stability_study.integrator_study(dt_over_T=np.logspace(-3, 2, 101))
+    at_scene = stability_study.scene_study(scene)
     return integrators, at_scene

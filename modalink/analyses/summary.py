@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from modalink.assembly.configuration import configure
 from modalink.scene.types import Scene
 
 __all__ = ["ModelSummary", "summarize"]
@@ -74,7 +75,7 @@ def summarize(scene: Scene) -> ModelSummary:
     SingularSystemError
         If the reduced stiffness is singular (the message describes the free motion).
     """
-    config = scene.at()
+    config = configure(scene, None)
     mats = config.matrices(check=True)
     a = scene.analysis
     requested = tuple(

@@ -26,6 +26,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
 
+from modalink.assembly.configuration import configure
 from modalink.exceptions import InputError
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
@@ -252,7 +253,7 @@ def sweep(
     from modalink.kinematics import MechanismSolver
 
     states = MechanismSolver(scene).sweep(np.radians(angles))
-    with small_model_threads(scene.at().dofmap.n_free):
+    with small_model_threads(configure(scene, None).dofmap.n_free):
         return _sweep_loop(
             scene, angles, states, count, guard, solver, warm_start, tolerance, rng, progress, t0
         )
@@ -284,7 +285,7 @@ def _sweep_loop(
     prev_shapes: NDArray[np.float64] | None = None
     history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
     for k, (angle, state) in enumerate(zip(angles, states, strict=False)):
-        config = scene.at(math.radians(float(angle)), kinematic_state=state)
+        config = configure(scene, math.radians(float(angle)), state)
         mats = config.matrices(check=(k == 0))
         finite = mats.n - mats.massless_dofs
         p = min(count + guard, finite)

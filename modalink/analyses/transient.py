@@ -27,7 +27,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-from modalink.assembly.configuration import Configuration, SystemMatrices
+from modalink.assembly.configuration import Configuration, SystemMatrices, configure
 from modalink.exceptions import InputError
 from modalink.scene.types import OutputRequest, Scene, TransientAnalysis
 from modalink.solvers.eigen import solve_modes
@@ -94,7 +94,7 @@ def damping_model(scene: Scene) -> DampingModel:
         return DampingModel("rayleigh", alpha=d.alpha, beta=d.beta, description=d.describe())
     if d.kind == "modal":
         return DampingModel("modal", xi=d.xi[0], description=d.describe())
-    mats = scene.at().matrices()
+    mats = configure(scene, None).matrices()
     top = max(d.modes)
     modes = solve_modes(mats.K, mats.M, top, solver="subspace" if mats.n > 200 else "dense")
     w = np.sqrt(np.asarray(modes.eigenvalues))
@@ -281,7 +281,7 @@ def simulate(
     start_kind = initial or ("static" if scene.mechanism is not None else "rest")
     n_steps = _steps(scene, req)
     damping = damping_model(scene)
-    config0 = scene.at()
+    config0 = configure(scene, None)
     mats0 = config0.matrices()
     S, names = _selector(config0, mats0, req.outputs)
     with small_model_threads(mats0.n):
@@ -406,7 +406,7 @@ def _moving(
         state = kin.at_time(t, previous[-1])
         previous[-1] = state
         kin_seconds[0] += time.perf_counter() - t0
-        config = scene.at(state.theta, kinematic_state=state)
+        config = configure(scene, state.theta, state)
         mats = config.matrices(check=False)
         C = damping.matrix(mats.K, mats.M)
         if damping.kind == "modal" and path == "direct":

@@ -288,7 +288,7 @@ def _joint_constraints(
 def configure(
     scene: Scene, theta: float | None, kinematic_state: KinematicState | None = None
 ) -> Configuration:
-    """Build the elastic model of ``scene`` at crank angle ``theta`` (see :meth:`Scene.at`)."""
+    """Build the elastic model of ``scene`` at crank angle ``theta`` (``CheckedScene.at``)."""
     if scene.mechanism is None:
         if theta is not None:
             raise InputError(

@@ -55,7 +55,7 @@ def _positive_int(text: str) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.summary import summarize
-    from modalink.scene import load_scene
+    from modalink.assembly import load_scene
 
     summary = summarize(load_scene(args.scene))
     return Outcome(summary.to_json(), summary.to_text())
@@ -63,7 +63,7 @@ def _cmd_check(args: argparse.Namespace) -> Outcome:
 
 def _cmd_modes(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.modes import modal_analysis
-    from modalink.scene import load_scene
+    from modalink.assembly import load_scene
 
     scene = load_scene(args.scene)
     result = modal_analysis(
@@ -94,8 +94,8 @@ def _progress(label: str) -> Callable[[int, int], None] | None:
 
 
 def _cmd_kinematics(args: argparse.Namespace) -> Outcome:
+    from modalink.assembly import load_scene
     from modalink.kinematics import kinematics
-    from modalink.scene import load_scene
 
     scene = load_scene(args.scene)
     if scene.mechanism is None:
@@ -121,8 +121,8 @@ def _cmd_kinematics(args: argparse.Namespace) -> Outcome:
 
 def _cmd_simulate(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.transient import simulate
+    from modalink.assembly import load_scene
     from modalink.reports.transient import write_simulation
-    from modalink.scene import load_scene
 
     scene = load_scene(args.scene)
     result = simulate(scene, path=args.path, initial=args.initial)
@@ -136,8 +136,8 @@ def _cmd_simulate(args: argparse.Namespace) -> Outcome:
 
 def _cmd_sweep(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.sweep import sweep
+    from modalink.assembly import load_scene
     from modalink.reports.sweep import write_sweep
-    from modalink.scene import load_scene
 
     scene = load_scene(args.scene)
     result = sweep(
@@ -159,8 +159,9 @@ def _cmd_sweep(args: argparse.Namespace) -> Outcome:
 
 
 def _cmd_run(args: argparse.Namespace) -> Outcome:
-    from modalink.analyses.run import run
-    from modalink.scene import load_scene
+    from modalink.analyses.run import run_analyses
+    from modalink.assembly import load_scene
+    from modalink.reports import write_report
 
     scene = load_scene(args.scene)
     say = None
@@ -170,7 +171,10 @@ def _cmd_run(args: argparse.Namespace) -> Outcome:
             sys.stderr.write(f"modalink run: {stage}\n")
             sys.stderr.flush()
 
-    result = run(scene, args.output, progress=say)
+    result = run_analyses(scene, progress=say)
+    if say is not None:
+        say("report")
+    result = write_report(result, args.output)
     lines = [f"{scene.file}: {', '.join(f'{k} {v:.1f} s' for k, v in result.seconds.items())}"]
     if result.modes is not None:
         f = ", ".join(f"{x:.3f}" for x in result.modes.modes.frequencies_hz)
@@ -188,9 +192,9 @@ def _mode_count(text: str) -> int | str:
 def _cmd_compare(args: argparse.Namespace) -> Outcome:
     import dataclasses
 
+    from modalink.analyses.compare import CompareGrid, compare
+    from modalink.assembly import load_scene
     from modalink.reports.compare import write_compare
-    from modalink.scene import load_scene
-    from modalink.validation.compare import CompareGrid, compare
 
     scene = load_scene(args.scene)
     changes: dict[str, Any] = {}

@@ -8,10 +8,15 @@ least squares (planar loops written in 3-D are over-constrained). :func:`check_a
 by the scene loader: the coordinates must satisfy every joint at θ0 and leave one degree of
 freedom, the drive's.
 
->>> from modalink.scene import load_scene                     # doctest: +SKIP
+>>> from modalink import load_scene                           # doctest: +SKIP
 >>> solver = MechanismSolver(load_scene("tests/scenes/kinematics/fourbar.toml"))  # doctest: +SKIP
 >>> states = list(solver.sweep(np.radians(np.arange(0, 360, 3))))  # doctest: +SKIP
 """
+
+import inspect
+import sys
+import types
+from typing import Any
 
 from modalink.kinematics.check import ASSEMBLY_TOLERANCE, RANK_TOLERANCE, check_assembly
 from modalink.kinematics.solver import (
@@ -34,3 +39,19 @@ __all__ = [
     "check_assembly",
     "kinematics",
 ]
+
+
+class _CallablePackage(types.ModuleType):
+    """The package, callable: ``modalink.kinematics(scene, theta)`` is :func:`kinematics`.
+
+    INTERFACE §3 names the verb ``kinematics(scene, theta)``; making the package itself
+    callable keeps that call and ``modalink.kinematics.MechanismSolver`` both working, with no
+    function shadowing the subpackage.
+    """
+
+    def __call__(self, *args: Any, **kwargs: Any) -> KinematicState:
+        return kinematics(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
+__signature__ = inspect.signature(kinematics)

@@ -6,8 +6,8 @@ import io
 import math
 from pathlib import Path
 
+from modalink.analyses.compare import ERROR_LEVELS, CompareRun, Comparison
 from modalink.reports.files import atomic_path, write_json, write_text
-from modalink.validation.compare import ERROR_LEVELS, CompareRun, Comparison
 
 __all__ = ["compare_csv", "compare_markdown", "plot_pareto", "write_compare"]
 
@@ -196,7 +196,7 @@ def write_compare(comparison: Comparison, out_dir: str | Path, title: str = "") 
     Parameters
     ----------
     comparison
-        The result of :func:`modalink.validation.compare.compare`.
+        The result of :func:`modalink.analyses.compare.compare`.
     out_dir
         Folder (created if missing); every file is written atomically.
     title

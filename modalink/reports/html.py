@@ -2,20 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from modalink.analyses.run import RunResult
+from modalink.assembly.configuration import configure
 from modalink.reports.files import write_text
 from modalink.reports.sweep import write_sweep
 from modalink.reports.transient import plot_histories, write_simulation
 from modalink.scene.types import Scene
-
-if TYPE_CHECKING:
-    from modalink.analyses.run import RunResult
 
 __all__ = ["SECTIONS", "write_report"]
 
@@ -227,14 +227,29 @@ def _stability(result: RunResult, files: dict[str, Path]) -> str:
     )
 
 
-def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Path]:
-    """Write every figure and table of ``result`` and ``report.html`` into ``out_dir``."""
+def write_report(result: RunResult, out_dir: str | Path) -> RunResult:
+    """Write every figure and table of ``result`` and ``report.html`` into ``out_dir``.
+
+    Parameters
+    ----------
+    result
+        From :func:`modalink.analyses.run.run_analyses`.
+    out_dir
+        Output folder (created if missing).
+
+    Returns
+    -------
+    RunResult
+        ``result`` with ``files``: the written files by name (``report`` is the HTML page).
+    """
+    scene = result.scene
+    out_dir = Path(out_dir)
     files: dict[str, Path] = {}
     if result.modes is not None:
         from modalink.exceptions import BackendMissingError
         from modalink.reports.export import write_mode_gif, write_modes_vtk
 
-        mesh = scene.at(result.modes.theta).mesh
+        mesh = configure(scene, result.modes.theta).mesh
         files["mode_gif"] = write_mode_gif(result.modes, mesh, 1, out_dir / "mode1.gif")
         try:
             files["modes_vtu"] = write_modes_vtk(result.modes, mesh, out_dir / "modes.vtu")
@@ -281,4 +296,4 @@ def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Pa
         f"<body>{body}</body></html>\n"
     )
     files["report"] = write_text(out_dir / "report.html", page)
-    return files
+    return dataclasses.replace(result, files=files)

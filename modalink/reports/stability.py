@@ -1,7 +1,7 @@
 """Output files of the integrator stability study: PNG figures, CSV/JSON tables, markdown.
 
-:func:`write_stability` writes, for an :class:`~modalink.validation.stability.IntegratorStudy`
-and (optionally) a :class:`~modalink.validation.stability.SceneStudy`:
+:func:`write_stability` writes, for an :class:`~modalink.analyses.stability.IntegratorStudy`
+and (optionally) a :class:`~modalink.analyses.stability.SceneStudy`:
 
 * ``integrators_spectral_radius.png``, ``integrators_period_elongation.png``,
   ``integrators_damping.png``: the closed-form curves against ``dt/T`` (log axis) with the
@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
+from modalink.analyses.stability import IntegratorStudy, SceneStudy
 from modalink.reports.files import write_bytes, write_json, write_text
 from modalink.validation.integrators import sdof_characteristics
-from modalink.validation.stability import IntegratorStudy, SceneStudy
 
 __all__ = ["stability_markdown", "write_stability"]
 
@@ -303,9 +303,9 @@ def write_stability(
     Parameters
     ----------
     integrator_study
-        From :func:`~modalink.validation.stability.integrator_study`.
+        From :func:`~modalink.analyses.stability.integrator_study`.
     scene_study
-        From :func:`~modalink.validation.stability.scene_study`, or ``None`` (then the
+        From :func:`~modalink.analyses.stability.scene_study`, or ``None`` (then the
         scene files are not written).
     out_dir
         Output folder (created if missing).

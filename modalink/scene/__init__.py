@@ -1,6 +1,10 @@
-"""Scene definition: the frozen data types of a scene and the TOML loader (INTERFACE §1)."""
+"""Scene definition: the frozen data types of a scene and the TOML reader (INTERFACE §1).
 
-from modalink.scene.load import FORMAT, load_scene, parse_scene
+This is the bottom layer: plain validated data. :func:`modalink.load_scene` adds the check
+that the mechanism assembles and returns a :class:`~modalink.assembly.CheckedScene`.
+"""
+
+from modalink.scene.load import FORMAT, read_scene, read_scene_text
 from modalink.scene.types import (
     DOF_NAMES,
     AnalysisRequests,
@@ -54,6 +58,6 @@ __all__ = [
     "SweepAnalysis",
     "TimeFunction",
     "TransientAnalysis",
-    "load_scene",
-    "parse_scene",
+    "read_scene",
+    "read_scene_text",
 ]

@@ -46,14 +46,17 @@ from modalink.scene.types import (
     TransientAnalysis,
 )
 
-__all__ = ["FORMAT", "load_scene", "parse_scene"]
+__all__ = ["FORMAT", "read_scene", "read_scene_text"]
 
 FORMAT = "modalink-scene/1"
 T = TypeVar("T")
 
 
-def load_scene(path: str | Path) -> Scene:
-    """Read, parse and validate a scene file.
+def read_scene(path: str | Path) -> Scene:
+    """Read, parse and validate a scene file into plain data (no assembly check).
+
+    The public :func:`modalink.load_scene` (:func:`modalink.assembly.checked.load_scene`)
+    calls this and then checks that the mechanism assembles; use that one.
 
     Parameters
     ----------
@@ -77,11 +80,13 @@ def load_scene(path: str | Path) -> Scene:
         raise SceneError(str(p), "<file>", f"cannot read the scene file ({exc.strerror})") from exc
     except UnicodeDecodeError as exc:
         raise SceneError(str(p), "<file>", "is not UTF-8 text") from exc
-    return parse_scene(text, file=str(p))
+    return read_scene_text(text, file=str(p))
 
 
-def parse_scene(text: str, file: str = "<scene>") -> Scene:
-    """Parse and validate scene text (TOML).
+def read_scene_text(text: str, file: str = "<scene>") -> Scene:
+    """Parse and validate scene text (TOML) into plain data (no assembly check).
+
+    The public :func:`modalink.parse_scene` calls this and then checks the mechanism.
 
     Parameters
     ----------
@@ -270,10 +275,8 @@ class _SceneBuilder:
             mechanism=mechanism,
             analysis=analysis,
         )
-        if mechanism is not None:
-            from modalink.kinematics import check_assembly
-
-            check_assembly(scene)
+        # The mechanism's assembly check needs the kinematics, a layer above: it is run by
+        # modalink.load_scene (modalink.assembly.checked), never skipped on the public path.
         return scene
 
     # -- structure -------------------------------------------------------------------------

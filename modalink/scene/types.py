@@ -1,8 +1,9 @@
 """Frozen data types of a scene: structure, mechanism and requested analyses.
 
-Everything here is plain validated data, built by :func:`modalink.scene.load_scene` (or
-:func:`modalink.scene.parse_scene`) from a TOML file following INTERFACE §1. Nothing here
-assembles or solves; :meth:`Scene.at` hands the scene to :mod:`modalink.assembly`.
+Everything here is plain validated data, built by :func:`modalink.scene.read_scene_text` (or
+:func:`modalink.scene.read_scene`) from a TOML file following INTERFACE §1. Nothing here
+assembles or solves: :func:`modalink.load_scene` returns a
+:class:`~modalink.assembly.CheckedScene`, whose ``at`` builds the elastic model.
 """
 
 from __future__ import annotations
@@ -10,14 +11,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-
-if TYPE_CHECKING:
-    from modalink.assembly.configuration import Configuration
-    from modalink.kinematics import KinematicState
 
 __all__ = [
     "DOF_NAMES",
@@ -364,8 +361,8 @@ class AnalysisRequests:
 class Scene:
     """A validated scene: the structure at θ0, optionally its mechanism, and the analyses.
 
-    Build it with :func:`modalink.scene.load_scene`; never mutate it. :meth:`at` gives the
-    elastic model at a crank angle as a new object.
+    Build it with :func:`modalink.load_scene` (a :class:`~modalink.assembly.CheckedScene`,
+    whose ``at`` gives the elastic model at a crank angle as a new object); never mutate it.
     """
 
     file: str
@@ -391,27 +388,3 @@ class Scene:
             if e.id == element_id:
                 return e
         raise KeyError(element_id)
-
-    def at(
-        self, theta: float | None = None, *, kinematic_state: KinematicState | None = None
-    ) -> Configuration:
-        """The elastic model at crank angle ``theta`` (rad; default θ0 or the fixed structure).
-
-        Parameters
-        ----------
-        theta
-            Crank angle in radians. ``None`` means the scene's own coordinates (θ0). A scene
-            without ``[mechanism]`` accepts only ``None``.
-        kinematic_state
-            The rigid-body kinematics at ``theta`` if already solved (e.g. by a
-            :class:`~modalink.kinematics.MechanismSolver` sweep, which keeps the assembly
-            branch by continuation); solved here otherwise.
-
-        Returns
-        -------
-        Configuration
-            A new frozen object; the scene is not changed.
-        """
-        from modalink.assembly.configuration import configure
-
-        return configure(self, theta, kinematic_state)

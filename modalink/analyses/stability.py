@@ -33,6 +33,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from modalink.analyses.transient import integrator_from
+from modalink.assembly.configuration import configure
 from modalink.exceptions import InputError, StabilityError
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import solve_modes
@@ -453,8 +455,6 @@ def integrator_for(scene: Scene) -> NewmarkFamily:
 
     Average-acceleration Newmark when the scene has no transient request.
     """
-    from modalink.analyses.transient import integrator_from
-
     req = scene.analysis.transient
     return Newmark() if req is None else integrator_from(req)
 
@@ -600,7 +600,7 @@ def scene_study(
     if not math.isfinite(step) or step <= 0.0:
         raise InputError(f"dt must be finite and > 0, got {dt!r}")
     scheme = integrator if integrator is not None else integrator_for(scene)
-    mats = scene.at().matrices()
+    mats = configure(scene, None).matrices()
     n, massless = mats.n, mats.massless_dofs
     finite = n - massless
     all_modes = finite <= dense_limit
