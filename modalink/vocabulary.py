@@ -3,10 +3,11 @@
 This module is the base of the layer order (see ``tests/test_layers.py``): every layer may
 import it, and it imports nothing from modalink. What lives here is vocabulary, not behaviour:
 
-* the names a user may write in a scene, on the command line or in the API — eigen-solver
-  backends (:data:`SOLVERS`), direct integrators (:data:`INTEGRATORS`), solution paths
-  (:data:`PATHS`), modal-path integrations (:data:`MODAL_INTEGRATIONS`) — each a ``Literal``
-  type and the tuple of its values (the tuple is derived from the type, so they cannot drift);
+* the names a user may write in a scene, on the command line or in the API: beam theories
+  (:data:`BEAM_THEORIES`), mass matrices (:data:`MASS_TYPES`), eigen-solver backends
+  (:data:`SOLVERS`), direct integrators (:data:`INTEGRATORS`), solution paths (:data:`PATHS`),
+  modal-path integrations (:data:`MODAL_INTEGRATIONS`); each is a ``Literal`` type and the
+  tuple of its values, derived from the type so that the two cannot drift;
 * the defaults that more than one layer needs (the mode count, the solver, the seed);
 * the array alias :data:`FloatArray` and the read-only-array helpers :func:`read_only` and
   :func:`frozen`;
@@ -22,17 +23,21 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "BEAM_THEORIES",
     "DEFAULT_INTEGRATOR",
     "DEFAULT_MODAL_COUNT",
     "DEFAULT_MODE_COUNT",
     "DEFAULT_SEED",
     "DEFAULT_SOLVER",
     "INTEGRATORS",
+    "MASS_TYPES",
     "MODAL_INTEGRATIONS",
     "PATHS",
     "SOLVERS",
+    "BeamTheory",
     "FloatArray",
     "IntegratorName",
+    "MassType",
     "ModalIntegration",
     "PathName",
     "SolverName",
@@ -43,6 +48,13 @@ __all__ = [
 
 #: A float64 numpy array of any shape.
 FloatArray = NDArray[np.float64]
+
+#: Beam theories (scene key ``[model] beam_theory``).
+BeamTheory = Literal["euler-bernoulli", "timoshenko"]
+BEAM_THEORIES: tuple[BeamTheory, ...] = get_args(BeamTheory)
+#: Mass matrices (scene key ``[model] mass``).
+MassType = Literal["consistent", "lumped"]
+MASS_TYPES: tuple[MassType, ...] = get_args(MassType)
 
 #: Eigen-solver backends of :func:`modalink.solve_modes` (scene key ``[analysis.modes] solver``).
 SolverName = Literal["subspace", "arpack", "slepc", "dense"]

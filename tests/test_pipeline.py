@@ -27,7 +27,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from modalink import parse_scene
-from modalink.elements.sections import rectangle
+from modalink.scene.sections import rectangle
 from modalink.exceptions import SingularSystemError
 from modalink.validation import beams
 

@@ -42,6 +42,7 @@ from modalink.analyses.transient import SimulationResult, simulate
 from modalink.exceptions import InputError
 from modalink.scene.types import Scene, TransientAnalysis
 from modalink.solvers.threads import blas_threads
+from modalink.vocabulary import MODAL_INTEGRATIONS, IntegratorName, ModalIntegration, PathName
 
 __all__ = [
     "CompareGrid",
@@ -56,7 +57,7 @@ __all__ = [
 
 Count = int | Literal["all"]
 Progress = Callable[[int, int], None]
-DirectIntegrator = Literal["newmark", "hht", "generalized-alpha", "central-difference"]
+DirectIntegrator = IntegratorName
 
 #: Direct integrators of the moving-mechanism stepper (:mod:`modalink.solvers.time.varying`).
 _MOVING_INTEGRATORS: tuple[DirectIntegrator, ...] = ("newmark", "hht", "generalized-alpha")
@@ -100,7 +101,7 @@ class CompareGrid:
 
     modal_counts: tuple[Count, ...] = (5, 10, 20, "all")
     static_correction: tuple[bool, ...] = (True, False)
-    modal_integrations: tuple[Literal["newmark", "exact"], ...] = ("newmark", "exact")
+    modal_integrations: tuple[ModalIntegration, ...] = MODAL_INTEGRATIONS
     modal_dt_factors: tuple[float, ...] = (1.0,)
     dt_factors: tuple[float, ...] = (1.0, 0.5, 2.0)
     integrators: tuple[DirectIntegrator, ...] = (
@@ -173,7 +174,7 @@ class CompareRun:
         Why the run could not be made (e.g. above the stability limit), else ``None``.
     """
 
-    path: Literal["direct", "modal"]
+    path: PathName
     integrator: str
     dt: float
     dt_factor: float
@@ -505,9 +506,7 @@ def _span(scene: Scene, base: TransientAnalysis, grid: CompareGrid) -> Transient
     return base
 
 
-def _timed(
-    scene: Scene, path: Literal["direct", "modal"], req: TransientAnalysis
-) -> tuple[SimulationResult, float]:
+def _timed(scene: Scene, path: PathName, req: TransientAnalysis) -> tuple[SimulationResult, float]:
     t0 = time.perf_counter()
     res = simulate(scene, path, request=req)
     return res, time.perf_counter() - t0
@@ -547,7 +546,7 @@ def compare(
     notes: list[str] = []
 
     integrators: list[DirectIntegrator] = list(g.integrators)
-    integrations: list[Literal["newmark", "exact"]] = list(g.modal_integrations)
+    integrations: list[ModalIntegration] = list(g.modal_integrations)
     if moving:
         skipped = [i for i in integrators if i not in _MOVING_INTEGRATORS]
         if skipped:
@@ -566,7 +565,7 @@ def compare(
             )
         integrations = [i for i in integrations if i == "newmark"]
     direct_plan = [(i, f) for i in integrators for f in g.dt_factors]
-    modal_plan: list[tuple[Count, bool, Literal["newmark", "exact"], float]] = []
+    modal_plan: list[tuple[Count, bool, ModalIntegration, float]] = []
     for integ in integrations:
         for f in g.modal_dt_factors:
             for k in g.modal_counts:
@@ -665,7 +664,7 @@ def compare(
 
 def _run(
     scene: Scene,
-    path: Literal["direct", "modal"],
+    path: PathName,
     req: TransientAnalysis,
     factor: float,
     ref: SimulationResult,

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from modalink.assembly.configuration import configure
 from modalink.scene.types import DOF_NAMES, Scene
 from modalink.solvers.eigen import Modes, solve_modes
+from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SOLVER
 
 __all__ = ["ModalAnalysis", "modal_analysis"]
 
@@ -88,8 +89,8 @@ def modal_analysis(
     Defaults come from the scene's ``[analysis.modes]``, else 10 modes by subspace iteration.
     """
     req = scene.analysis.modes
-    count = count if count is not None else (req.count if req else 10)
-    solver = solver if solver is not None else (req.solver if req else "subspace")
+    count = count if count is not None else (req.count if req else DEFAULT_MODE_COUNT)
+    solver = solver if solver is not None else (req.solver if req else DEFAULT_SOLVER)
     tolerance = tolerance if tolerance is not None else (req.tolerance if req else 1e-10)
     config = configure(scene, angle)
     mats = config.matrices(check=True)

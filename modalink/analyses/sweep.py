@@ -31,6 +31,7 @@ from modalink.exceptions import InputError
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
 from modalink.solvers.threads import small_model_threads
+from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SOLVER, SolverName
 
 __all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
 
@@ -204,7 +205,7 @@ def sweep(
     stop_deg: float | None = None,
     step_deg: float | None = None,
     count: int | None = None,
-    solver: Literal["subspace", "arpack", "slepc", "dense"] = "subspace",
+    solver: SolverName = DEFAULT_SOLVER,
     warm_start: bool = True,
     tolerance: float = 1e-10,
     seed: int = 0,
@@ -242,7 +243,7 @@ def sweep(
     start_deg = start_deg if start_deg is not None else (req.start_deg if req else 0.0)
     stop_deg = stop_deg if stop_deg is not None else (req.stop_deg if req else 357.0)
     step_deg = step_deg if step_deg is not None else (req.step_deg if req else 3.0)
-    count = count if count is not None else (req.count if req else 10)
+    count = count if count is not None else (req.count if req else DEFAULT_MODE_COUNT)
     if count < 1:
         raise InputError(f"count must be >= 1, got {count!r}")
     angles = sweep_angles(start_deg, stop_deg, step_deg)
@@ -265,7 +266,7 @@ def _sweep_loop(
     states: Any,
     count: int,
     guard: int,
-    solver: Literal["subspace", "arpack", "slepc", "dense"],
+    solver: SolverName,
     warm_start: bool,
     tolerance: float,
     rng: np.random.Generator,

@@ -50,10 +50,11 @@ from modalink.solvers.time.varying import (
     direct_varying,
     modal_varying,
 )
+from modalink.vocabulary import PATHS, PathName
 
 __all__ = ["DampingModel", "SimulationResult", "damping_model", "integrator_from", "simulate"]
 
-Path = Literal["direct", "modal"]
+Path = PathName
 
 
 @dataclass(frozen=True)
@@ -276,7 +277,7 @@ def simulate(
     if req is None:
         raise InputError(f"{scene.file}: simulate needs an [analysis.transient] table")
     chosen: Path = path if path is not None else req.paths[0]
-    if chosen not in ("direct", "modal"):
+    if chosen not in PATHS:
         raise InputError(f"path must be 'direct' or 'modal', got {chosen!r}")
     start_kind = initial or ("static" if scene.mechanism is not None else "rest")
     n_steps = _steps(scene, req)

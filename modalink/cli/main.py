@@ -18,6 +18,7 @@ from typing import Any
 
 from modalink.exceptions import InputError, ModalinkError, NumericalError
 from modalink.reports.files import json_default
+from modalink.vocabulary import DEFAULT_SOLVER, PATHS, SOLVERS
 
 __all__ = ["main"]
 
@@ -237,7 +238,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=_positive_int, default=None, help="number of modes")
     p.add_argument(
         "--solver",
-        choices=("subspace", "arpack", "slepc", "dense"),
+        choices=SOLVERS,
         default=None,
         help="eigen-solver backend (default: the scene's, else subspace)",
     )
@@ -250,7 +251,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
 
     p = command("simulate", "transient response by the direct or modal path", _cmd_simulate)
-    p.add_argument("--path", choices=("direct", "modal"), default=None, help="solution path")
+    p.add_argument("--path", choices=PATHS, default=None, help="solution path")
     p.add_argument(
         "--initial", choices=("rest", "static"), default=None,
         help="initial state (default: rest for a structure, static for a mechanism)",
@@ -262,7 +263,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-deg", type=_finite_float, default=None, help="last crank angle")
     p.add_argument("--step-deg", type=_finite_float, default=None, help="angle step")
     p.add_argument("--count", type=_positive_int, default=None, help="number of tracked modes")
-    p.add_argument("--solver", choices=("subspace", "arpack", "slepc", "dense"), default="subspace")
+    p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
     p.add_argument("--cold", action="store_true", help="no warm start from the previous angle")
     p.add_argument("--seed", type=int, default=0, help="seed of the random start vectors")
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")

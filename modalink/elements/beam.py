@@ -33,13 +33,11 @@ References
 
 from __future__ import annotations
 
-from typing import Literal, get_args
-
 import numpy as np
 from numpy.typing import ArrayLike
 
 from modalink.exceptions import InputError
-from modalink.vocabulary import FloatArray
+from modalink.vocabulary import BEAM_THEORIES, MASS_TYPES, BeamTheory, FloatArray, MassType
 
 __all__ = [
     "BeamTheory",
@@ -50,9 +48,6 @@ __all__ = [
     "stiffness_local",
     "to_global",
 ]
-
-BeamTheory = Literal["euler-bernoulli", "timoshenko"]
-MassType = Literal["consistent", "lumped"]
 
 
 #: Smallest admissible |sin| of the angle between ``vecxz`` and the element axis.
@@ -133,14 +128,14 @@ def _require_non_negative(name: str, arr: FloatArray) -> None:
 
 def _check_theory(theory: str) -> None:
     """Raise :class:`InputError` for an unknown beam theory."""
-    if theory not in get_args(BeamTheory):
-        raise InputError(f"theory must be one of {get_args(BeamTheory)}, got {theory!r}")
+    if theory not in BEAM_THEORIES:
+        raise InputError(f"theory must be one of {BEAM_THEORIES}, got {theory!r}")
 
 
 def _check_mass_type(mass: str) -> None:
     """Raise :class:`InputError` for an unknown mass type."""
-    if mass not in get_args(MassType):
-        raise InputError(f"mass must be one of {get_args(MassType)}, got {mass!r}")
+    if mass not in MASS_TYPES:
+        raise InputError(f"mass must be one of {MASS_TYPES}, got {mass!r}")
 
 
 # --------------------------------------------------------------------------------------------

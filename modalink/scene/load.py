@@ -16,8 +16,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from modalink.elements import sections as section_shapes
 from modalink.exceptions import SceneError
+from modalink.scene import sections as section_shapes
 from modalink.scene.types import (
     DOF_NAMES,
     AnalysisRequests,
@@ -44,6 +44,18 @@ from modalink.scene.types import (
     SweepAnalysis,
     TimeFunction,
     TransientAnalysis,
+)
+from modalink.vocabulary import (
+    BEAM_THEORIES,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_MODAL_COUNT,
+    DEFAULT_MODE_COUNT,
+    DEFAULT_SOLVER,
+    INTEGRATORS,
+    MASS_TYPES,
+    MODAL_INTEGRATIONS,
+    PATHS,
+    SOLVERS,
 )
 
 __all__ = ["FORMAT", "read_scene", "read_scene_text"]
@@ -288,9 +300,9 @@ class _SceneBuilder:
         t = root.table("model")
         opts = ModelOptions(
             beam_theory=t.string(  # type: ignore[arg-type]
-                "beam_theory", "euler-bernoulli", choices=("euler-bernoulli", "timoshenko")
+                "beam_theory", BEAM_THEORIES[0], choices=BEAM_THEORIES
             ),
-            mass=t.string("mass", "consistent", choices=("consistent", "lumped")),  # type: ignore[arg-type]
+            mass=t.string("mass", MASS_TYPES[0], choices=MASS_TYPES),  # type: ignore[arg-type]
             rotary_inertia=t.boolean("rotary_inertia", True),
             gravity=t.vec3("gravity", [0.0, 0.0, 0.0]),  # type: ignore[arg-type]
         )
@@ -794,10 +806,8 @@ class _SceneBuilder:
 
     def _modes(self, t: _Table) -> ModesAnalysis:
         return ModesAnalysis(
-            count=t.integer("count", 10, minimum=1),
-            solver=t.string(  # type: ignore[arg-type]
-                "solver", "subspace", choices=("subspace", "arpack", "slepc", "dense")
-            ),
+            count=t.integer("count", DEFAULT_MODE_COUNT, minimum=1),
+            solver=t.string("solver", DEFAULT_SOLVER, choices=SOLVERS),  # type: ignore[arg-type]
             tolerance=t.number("tolerance", 1e-10, positive=True),
         )
 
@@ -806,7 +816,7 @@ class _SceneBuilder:
             start_deg=t.number("start_deg", 0.0),
             stop_deg=t.number("stop_deg", 357.0),
             step_deg=t.number("step_deg", 3.0, positive=True),
-            count=t.integer("count", 10, minimum=1),
+            count=t.integer("count", DEFAULT_MODE_COUNT, minimum=1),
         )
         if s.stop_deg < s.start_deg:
             raise t.error("stop_deg", f"{s.stop_deg!r} is below start_deg {s.start_deg!r}")
@@ -828,11 +838,7 @@ class _SceneBuilder:
             if mechanism is None:
                 raise t.error("duration", "is required (seconds)")
             revolutions = 5.0  # the reconstruction's default (NOTES §2)
-        integrator = t.string(
-            "integrator",
-            "newmark",
-            choices=("newmark", "hht", "generalized-alpha", "central-difference"),
-        )
+        integrator = t.string("integrator", DEFAULT_INTEGRATOR, choices=INTEGRATORS)
         gamma = t.number("gamma", 0.5)
         beta = t.number("beta", 0.25, nonnegative=True)
         alpha = t.number("alpha", -0.05)
@@ -843,17 +849,17 @@ class _SceneBuilder:
             raise t.error("alpha", f"HHT alpha must lie in [-1/3, 0], got {alpha!r}")
         if not 0.0 <= rho_inf <= 1.0:
             raise t.error("rho_inf", f"rho_inf must lie in [0, 1], got {rho_inf!r}")
-        paths_raw = t.raw("paths", ["direct", "modal"])
+        paths_raw = t.raw("paths", list(PATHS))
         if (
             not isinstance(paths_raw, list)
             or not paths_raw
-            or any(p not in ("direct", "modal") for p in paths_raw)
+            or any(p not in PATHS for p in paths_raw)
         ):
             raise t.error("paths", f"expected a list of 'direct'/'modal', got {_fmt(paths_raw)}")
         modal = ModalOptions()
         if t.has("modal"):
             mt = t.table("modal")
-            count_raw = mt.raw("count", 20)
+            count_raw = mt.raw("count", DEFAULT_MODAL_COUNT)
             if count_raw != "all" and (
                 isinstance(count_raw, bool) or not isinstance(count_raw, int) or count_raw < 1
             ):
@@ -862,7 +868,7 @@ class _SceneBuilder:
                 count=count_raw,
                 static_correction=mt.boolean("static_correction", True),
                 integration=mt.string(  # type: ignore[arg-type]
-                    "integration", "newmark", choices=("newmark", "exact")
+                    "integration", MODAL_INTEGRATIONS[0], choices=MODAL_INTEGRATIONS
                 ),
             )
             mt.finish()

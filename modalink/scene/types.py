@@ -16,6 +16,20 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from modalink.vocabulary import (
+    DEFAULT_INTEGRATOR,
+    DEFAULT_MODAL_COUNT,
+    DEFAULT_MODE_COUNT,
+    DEFAULT_SOLVER,
+    PATHS,
+    BeamTheory,
+    IntegratorName,
+    MassType,
+    ModalIntegration,
+    PathName,
+    SolverName,
+)
+
 __all__ = [
     "DOF_NAMES",
     "AnalysisRequests",
@@ -48,8 +62,6 @@ __all__ = [
 
 DofName = Literal["ux", "uy", "uz", "rx", "ry", "rz"]
 DOF_NAMES: tuple[DofName, ...] = ("ux", "uy", "uz", "rx", "ry", "rz")
-BeamTheory = Literal["euler-bernoulli", "timoshenko"]
-MassType = Literal["consistent", "lumped"]
 Vec3 = tuple[float, float, float]
 
 
@@ -295,8 +307,8 @@ class Mechanism:
 class ModesAnalysis:
     """``[analysis.modes]``."""
 
-    count: int = 10
-    solver: Literal["subspace", "arpack", "slepc", "dense"] = "subspace"
+    count: int = DEFAULT_MODE_COUNT
+    solver: SolverName = DEFAULT_SOLVER
     tolerance: float = 1e-10
 
 
@@ -307,16 +319,16 @@ class SweepAnalysis:
     start_deg: float = 0.0
     stop_deg: float = 357.0
     step_deg: float = 3.0
-    count: int = 10
+    count: int = DEFAULT_MODE_COUNT
 
 
 @dataclass(frozen=True, slots=True)
 class ModalOptions:
     """Options of the modal path of a transient."""
 
-    count: int | Literal["all"] = 20
+    count: int | Literal["all"] = DEFAULT_MODAL_COUNT
     static_correction: bool = True
-    integration: Literal["newmark", "exact"] = "newmark"
+    integration: ModalIntegration = "newmark"
 
 
 @dataclass(frozen=True, slots=True)
@@ -334,12 +346,12 @@ class TransientAnalysis:
     dt: float
     duration: float | None = None
     revolutions: float | None = None
-    integrator: Literal["newmark", "hht", "generalized-alpha", "central-difference"] = "newmark"
+    integrator: IntegratorName = DEFAULT_INTEGRATOR
     gamma: float = 0.5
     beta: float = 0.25
     alpha: float = -0.05
     rho_inf: float = 0.8
-    paths: tuple[Literal["direct", "modal"], ...] = ("direct", "modal")
+    paths: tuple[PathName, ...] = PATHS
     modal: ModalOptions = field(default_factory=ModalOptions)
     outputs: tuple[OutputRequest, ...] = ()
 

@@ -30,15 +30,14 @@ from modalink.exceptions import (
 from modalink.solvers.eigen._linalg import factorize, m_orthonormalize, shifted
 from modalink.solvers.eigen._types import FloatArray, ProblemInfo, RawSolution, RngLike
 from modalink.solvers.eigen.certificate import Certificate, certify, normalize
+from modalink.vocabulary import DEFAULT_SEED, DEFAULT_SOLVER, SOLVERS, SolverName
 
 __all__ = ["DEFAULT_SEED", "SOLVERS", "SYMMETRY_RTOL", "Modes", "problem_info", "solve_modes"]
 
 #: Backend names accepted by :func:`solve_modes`.
-SOLVERS: tuple[str, ...] = ("subspace", "arpack", "slepc", "dense")
 #: Relative tolerance of the symmetry check, ``max|A - A^T| <= rtol * max|A|``.
 SYMMETRY_RTOL = 1e-10
 #: Seed of the start vectors when ``rng`` is None (results are reproducible by default).
-DEFAULT_SEED = 0
 #: Repair passes (backend run deflated against the modes found) when modes were missed.
 MAX_DEFLATION_PASSES = 2
 
@@ -358,7 +357,7 @@ def solve_modes(
     M: Any,
     count: int,
     *,
-    solver: Literal["subspace", "arpack", "slepc", "dense"] = "subspace",
+    solver: SolverName = DEFAULT_SOLVER,
     tolerance: float = 1e-10,
     shift: float | None = None,
     start: Any = None,

@@ -34,7 +34,7 @@ undamped massless DOFs). Velocities and accelerations are the truncated sums
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -52,6 +52,7 @@ from modalink.solvers.time.interface import (
     _OutputSelector,
 )
 from modalink.solvers.time.newmark import Newmark, NewmarkFamily, _Operators
+from modalink.vocabulary import ModalIntegration
 
 __all__ = ["ModalSuperposition", "linear_load_recurrence"]
 
@@ -232,7 +233,7 @@ class ModalSuperposition(TimeIntegrator):
         shapes: ArrayLike,
         omegas: ArrayLike,
         xi: ArrayLike = 0.0,
-        integration: Literal["newmark", "exact"] = "newmark",
+        integration: ModalIntegration = "newmark",
         static_correction: bool = False,
         newmark: NewmarkFamily | None = None,
         *,
@@ -273,7 +274,7 @@ class ModalSuperposition(TimeIntegrator):
         self._phi = read_only(np.ascontiguousarray(phi))
         self._omegas = read_only(w)
         self._xi = read_only(z)
-        self._integration: Literal["newmark", "exact"] = integration
+        self._integration: ModalIntegration = integration
         self._static_correction = bool(static_correction)
         self._newmark = newmark
         self._check_modes = bool(check_modes)
