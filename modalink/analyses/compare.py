@@ -42,7 +42,13 @@ from modalink.analyses.transient import SimulationResult, simulate
 from modalink.exceptions import InputError
 from modalink.scene.types import Scene, TransientAnalysis
 from modalink.solvers.threads import blas_threads
-from modalink.vocabulary import MODAL_INTEGRATIONS, IntegratorName, ModalIntegration, PathName
+from modalink.vocabulary import (
+    MODAL_INTEGRATIONS,
+    IntegratorName,
+    ModalIntegration,
+    PathName,
+    json_float,
+)
 
 __all__ = [
     "CompareGrid",
@@ -223,10 +229,10 @@ class CompareRun:
             family=self.family,
             dt=self.dt,
             dt_factor=self.dt_factor,
-            seconds=_num(self.seconds),
-            max_abs_error=_num(self.max_abs_error),
-            rms_error=_num(self.rms_error),
-            max_rel_error=_num(self.max_rel_error),
+            seconds=json_float(self.seconds),
+            max_abs_error=json_float(self.max_abs_error),
+            rms_error=json_float(self.rms_error),
+            max_rel_error=json_float(self.max_rel_error),
             per_dof={k: v.to_json() for k, v in self.per_dof.items()},
         )
         if self.vs_direct_same_dt is not None:
@@ -431,10 +437,6 @@ class Comparison:
             lines.append(f"  error <= {lvl:g}: {'none' if c is None else c.label}")
         lines.extend(f"  note: {n}" for n in self.notes)
         return "\n".join(lines)
-
-
-def _num(x: float) -> float | None:
-    return x if math.isfinite(x) else None
 
 
 # ----------------------------------------------------------------------------- errors

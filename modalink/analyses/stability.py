@@ -48,7 +48,7 @@ from modalink.solvers.time import (
     highest_frequency,
 )
 from modalink.validation.integrators import fit_principal_root, sdof_characteristics
-from modalink.vocabulary import FloatArray
+from modalink.vocabulary import FloatArray, frozen, json_float
 
 __all__ = [
     "DEFAULT_DT_OVER_T",
@@ -107,24 +107,8 @@ def _dt_over_T_cr(scheme: NewmarkFamily) -> float:
     return math.inf if math.isinf(omega_cr) else omega_cr / (2.0 * math.pi)
 
 
-def _json_float(x: float) -> float | str | None:
-    """JSON-safe float: ``None`` for nan, ``"inf"``/``"-inf"`` for infinities."""
-    v = float(x)
-    if math.isnan(v):
-        return None
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return v
-
-
 def _json_array(a: ArrayLike) -> list[float | str | None]:
-    return [_json_float(float(x)) for x in np.asarray(a, dtype=float).ravel()]
-
-
-def _readonly(a: ArrayLike, dtype: Any = float) -> NDArray[Any]:
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
+    return [json_float(float(x)) for x in np.asarray(a, dtype=float).ravel()]
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,8 +156,8 @@ class SchemeCurve:
             "spectral_radius": _json_array(self.spectral_radius),
             "period_elongation": _json_array(self.period_elongation),
             "algorithmic_damping": _json_array(self.algorithmic_damping),
-            "rho_infinity": _json_float(self.rho_infinity),
-            "critical_dt_over_T": _json_float(self.critical_dt_over_T),
+            "rho_infinity": json_float(self.rho_infinity),
+            "critical_dt_over_T": json_float(self.critical_dt_over_T),
         }
 
 
@@ -235,8 +219,8 @@ class MeasuredPoint:
             "closed_damping",
             "measured_damping",
         ):
-            out[key] = _json_float(getattr(self, key))
-        out["max_difference"] = _json_float(self.max_difference)
+            out[key] = json_float(getattr(self, key))
+        out["max_difference"] = json_float(self.max_difference)
         return out
 
 
@@ -286,7 +270,7 @@ class IntegratorStudy:
             "xi": self.xi,
             "curves": [c.to_json() for c in self.curves],
             "measured": [p.to_json() for p in self.measured],
-            "max_measured_difference": _json_float(self.max_measured_difference),
+            "max_measured_difference": json_float(self.max_measured_difference),
         }
 
 
@@ -416,10 +400,10 @@ def integrator_study(
                 label=label,
                 integrator=repr(scheme),
                 parameters=_parameters(scheme),
-                dt_over_T=_readonly(grid),
-                spectral_radius=_readonly([c.spectral_radius for c in chars]),
-                period_elongation=_readonly([c.period_elongation for c in chars]),
-                algorithmic_damping=_readonly([c.algorithmic_damping for c in chars]),
+                dt_over_T=frozen(grid),
+                spectral_radius=frozen([c.spectral_radius for c in chars]),
+                period_elongation=frozen([c.period_elongation for c in chars]),
+                algorithmic_damping=frozen([c.algorithmic_damping for c in chars]),
                 rho_infinity=rho_inf,
                 critical_dt_over_T=_dt_over_T_cr(scheme),
             )
@@ -538,8 +522,8 @@ class SceneStudy:
             "massless_dofs": self.massless_dofs,
             "omega_max": self.omega_max,
             "omega_max_dt": self.omega_max_dt,
-            "critical_omega_dt": _json_float(self.critical_omega_dt),
-            "critical_dt": _json_float(self.critical_dt),
+            "critical_omega_dt": json_float(self.critical_omega_dt),
+            "critical_dt": json_float(self.critical_dt),
             "stable": self.stable,
             "refusal": self.refusal,
             "solver": self.solver,
@@ -640,11 +624,11 @@ def scene_study(
         refusal=refusal,
         solver=modes.solver,
         all_modes=all_modes,
-        omegas=_readonly(omegas),
-        frequencies_hz=_readonly(omegas / (2.0 * math.pi)),
-        dt_over_T=_readonly(omegas * step / (2.0 * math.pi)),
-        spectral_radius=_readonly([c.spectral_radius for c in chars]),
-        period_error=_readonly([c.period_elongation for c in chars]),
-        numerical_damping=_readonly([c.algorithmic_damping for c in chars]),
-        mode_stable=_readonly(omegas * step < omega_cr, dtype=bool),
+        omegas=frozen(omegas),
+        frequencies_hz=frozen(omegas / (2.0 * math.pi)),
+        dt_over_T=frozen(omegas * step / (2.0 * math.pi)),
+        spectral_radius=frozen([c.spectral_radius for c in chars]),
+        period_error=frozen([c.period_elongation for c in chars]),
+        numerical_damping=frozen([c.algorithmic_damping for c in chars]),
+        mode_stable=frozen(omegas * step < omega_cr, dtype=bool),
     )

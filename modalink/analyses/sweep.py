@@ -31,7 +31,7 @@ from modalink.exceptions import InputError
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
 from modalink.solvers.threads import small_model_threads
-from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SOLVER, SolverName
+from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SOLVER, SolverName, frozen
 
 __all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
 
@@ -41,12 +41,6 @@ VEERING_MAC = 0.9
 TRACK_WARNING_MAC = 0.5
 
 Progress = Callable[[int, int], None]
-
-
-def _readonly(a: Any, dtype: Any = float) -> NDArray[Any]:
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -326,16 +320,16 @@ def _sweep_loop(
 
     events = _events(angles, tracked, history)
     return SweepResult(
-        angles_deg=_readonly(angles),
-        frequencies_hz=_readonly(tracked),
-        sorted_frequencies_hz=_readonly(sorted_f),
-        track_order=_readonly(order, dtype=np.int64),
-        track_mac=_readonly(track_mac),
+        angles_deg=frozen(angles),
+        frequencies_hz=frozen(tracked),
+        sorted_frequencies_hz=frozen(sorted_f),
+        track_order=frozen(order, dtype=np.int64),
+        track_mac=frozen(track_mac),
         events=events,
-        iterations=_readonly(iterations, dtype=np.int64),
-        eigen_seconds=_readonly(eigen_seconds),
-        max_residual=_readonly(max_res),
-        sturm_ok=_readonly(sturm, dtype=bool),
+        iterations=frozen(iterations, dtype=np.int64),
+        eigen_seconds=frozen(eigen_seconds),
+        max_residual=frozen(max_res),
+        sturm_ok=frozen(sturm, dtype=bool),
         seconds=time.perf_counter() - t0,
         solver=solver,
         warm_start=warm_start,

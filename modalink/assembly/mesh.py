@@ -14,16 +14,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modalink.scene.types import Scene
+from modalink.vocabulary import read_only
 
 __all__ = ["Mesh", "build_mesh", "default_vecxz"]
 
 _PARALLEL_TOL = 1e-9
-
-
-def _readonly(a: NDArray) -> NDArray:
-    a = np.ascontiguousarray(a)
-    a.setflags(write=False)
-    return a
 
 
 def default_vecxz(axis: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -205,14 +200,14 @@ def build_mesh(
     table = np.array(prop_rows, dtype=float)
     names = ("E", "G", "rho", "A", "Iy", "Iz", "J", "Ip", "Asy", "Asz")
     return Mesh(
-        node_ids=_readonly(np.array(scene_ids + extra_ids, dtype=np.int64)),
-        coords=_readonly(all_coords),
+        node_ids=read_only(np.array(scene_ids + extra_ids, dtype=np.int64)),
+        coords=read_only(np.ascontiguousarray(all_coords)),
         n_scene_nodes=len(scene_ids),
-        parent=_readonly(np.array(parent, dtype=np.int64)),
-        conn=_readonly(np.array(conn, dtype=np.int64).reshape(-1, 2)),
-        vecxz=_readonly(np.array(vecxz, dtype=float).reshape(-1, 3)),
-        props={k: _readonly(table[:, c]) for c, k in enumerate(names)},
+        parent=read_only(np.array(parent, dtype=np.int64)),
+        conn=read_only(np.array(conn, dtype=np.int64).reshape(-1, 2)),
+        vecxz=read_only(np.array(vecxz, dtype=float).reshape(-1, 3)),
+        props={k: read_only(np.ascontiguousarray(table[:, c])) for c, k in enumerate(names)},
         pieces=pieces,
-        interior_ends=_readonly(np.array(extra_ends, dtype=np.int64).reshape(-1, 2)),
-        interior_fraction=_readonly(np.array(extra_frac, dtype=float)),
+        interior_ends=read_only(np.array(extra_ends, dtype=np.int64).reshape(-1, 2)),
+        interior_fraction=read_only(np.array(extra_frac, dtype=float)),
     )

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from modalink.kinematics.rotations import cross, perpendicular_pair
 from modalink.scene.types import Scene
-from modalink.vocabulary import FloatArray
+from modalink.vocabulary import FloatArray, read_only
 
 __all__ = [
     "ConstraintStructure",
@@ -56,12 +56,7 @@ __all__ = [
 IntArray = NDArray[np.intp]
 
 
-def _readonly(a: NDArray[np.generic]) -> NDArray[np.generic]:
-    a.setflags(write=False)
-    return a
-
-
-_EYE = _readonly(np.eye(3))
+_EYE = read_only(np.eye(3))
 
 
 @dataclass(frozen=True)
@@ -173,8 +168,8 @@ class ConstraintStructure:
         )
         assert np.unique(index).size == index.size
         assert not np.any(flat[index])
-        object.__setattr__(self, "_template", _readonly(template))
-        object.__setattr__(self, "_index", _readonly(index))
+        object.__setattr__(self, "_template", read_only(template))
+        object.__setattr__(self, "_index", read_only(index))
         # Every body-fixed vector of every primitive, stacked, so that turning them (and
         # crossing them with the bodies' ω) is one operation: see _Geometry.
         parts = (
@@ -188,9 +183,9 @@ class ConstraintStructure:
         )
         bounds = np.cumsum([0] + [len(owner) for owner, _ in parts])
         object.__setattr__(
-            self, "_owners", _readonly(np.concatenate([o for o, _ in parts]).astype(np.intp))
+            self, "_owners", read_only(np.concatenate([o for o, _ in parts]).astype(np.intp))
         )
-        object.__setattr__(self, "_locals", _readonly(np.concatenate([v for _, v in parts])))
+        object.__setattr__(self, "_locals", read_only(np.concatenate([v for _, v in parts])))
         object.__setattr__(
             self,
             "_slices",
@@ -507,14 +502,14 @@ def build_constraints(scene: Scene) -> ConstraintStructure:
     vv_all = [*vv, (da, db, dw, du, -1), (da, db, du, du, -1)]
 
     def ints(xs: list[int]) -> IntArray:
-        return _readonly(np.asarray(xs, dtype=np.intp).reshape(-1))  # type: ignore[return-value]
+        return read_only(np.asarray(xs, dtype=np.intp).reshape(-1))
 
     def vecs(xs: list[FloatArray]) -> FloatArray:
-        return _readonly(np.asarray(xs, dtype=float).reshape(-1, 3))  # type: ignore[return-value]
+        return read_only(np.asarray(xs, dtype=float).reshape(-1, 3))
 
     return ConstraintStructure(
         body_names=names,
-        reference0=_readonly(ref),  # type: ignore[arg-type]
+        reference0=read_only(ref),
         length=characteristic_length(scene),
         theta0=mech.drive.theta0,
         joint_names=tuple(j.name for j in mech.joints),
@@ -524,7 +519,7 @@ def build_constraints(scene: Scene) -> ConstraintStructure:
         pp_b=ints([t[1] for t in pp]),
         pp_ra=vecs([t[2] for t in pp]),
         pp_rb=vecs([t[3] for t in pp]),
-        pp_rows=_readonly(np.asarray([t[4] for t in pp], dtype=np.intp).reshape(-1, 3)),  # type: ignore[arg-type]
+        pp_rows=read_only(np.asarray([t[4] for t in pp], dtype=np.intp).reshape(-1, 3)),
         vv_a=ints([t[0] for t in vv_all]),
         vv_b=ints([t[1] for t in vv_all]),
         vv_ca=vecs([t[2] for t in vv_all]),

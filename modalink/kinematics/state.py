@@ -12,17 +12,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.kinematics.rotations import cross
-from modalink.vocabulary import FloatArray
+from modalink.vocabulary import FloatArray, frozen
 
 __all__ = ["KinematicState", "MechanismLayout", "NodeBodyMotion"]
 
 IntArray = NDArray[np.intp]
-
-
-def _frozen(a: ArrayLike, dtype: Any = float) -> NDArray[Any]:
-    out = np.array(a, dtype=dtype)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,9 +50,9 @@ class MechanismLayout:
 
     def __post_init__(self) -> None:
         for name in ("reference0", "node_positions0"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, frozen(getattr(self, name)))
         for name in ("node_body", "incidence_rows", "incidence_bodies"):
-            object.__setattr__(self, name, _frozen(getattr(self, name), np.intp))
+            object.__setattr__(self, name, frozen(getattr(self, name), np.intp))
         object.__setattr__(
             self, "_rows", MappingProxyType({n: k for k, n in enumerate(self.node_ids)})
         )
@@ -180,7 +174,7 @@ class KinematicState:
             "velocities",
             "accelerations",
         ):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, frozen(getattr(self, name)))
 
     # ---------------------------------------------------------------- lookups
 
@@ -220,19 +214,19 @@ class KinematicState:
     def body_rotation(self, body: str) -> FloatArray:
         """``R_b``: rotation of ``body`` relative to its θ0 pose (identity for ground)."""
         k, ground = self._body_rows(body)
-        out: FloatArray = _frozen(np.eye(3)) if ground else self.rotations[k]
+        out: FloatArray = frozen(np.eye(3)) if ground else self.rotations[k]
         return out
 
     def angular_velocity(self, body: str) -> FloatArray:
         """ω_b of ``body``, global axes (rad/s)."""
         k, ground = self._body_rows(body)
-        out: FloatArray = _frozen(np.zeros(3)) if ground else self.angular_velocities[k]
+        out: FloatArray = frozen(np.zeros(3)) if ground else self.angular_velocities[k]
         return out
 
     def angular_acceleration(self, body: str) -> FloatArray:
         """α_b of ``body``, global axes (rad/s²)."""
         k, ground = self._body_rows(body)
-        out: FloatArray = _frozen(np.zeros(3)) if ground else self.angular_accelerations[k]
+        out: FloatArray = frozen(np.zeros(3)) if ground else self.angular_accelerations[k]
         return out
 
     def node_rotation(self, node: int, body: str | None = None) -> FloatArray:
@@ -359,13 +353,13 @@ class KinematicState:
         x, v, a = motion.points(bodies, lay.node_positions0[rows])
         names = (*lay.body_names, "ground")
         return NodeBodyMotion(
-            nodes=_frozen(np.asarray(lay.node_ids, dtype=np.intp)[rows], np.intp),
+            nodes=frozen(np.asarray(lay.node_ids, dtype=np.intp)[rows], np.intp),
             bodies=tuple(names[b] for b in bodies),
-            position=_frozen(x),
-            velocity=_frozen(v),
-            acceleration=_frozen(a),
-            angular_velocity=_frozen(motion.w[bodies]),
-            angular_acceleration=_frozen(motion.alpha[bodies]),
+            position=frozen(x),
+            velocity=frozen(v),
+            acceleration=frozen(a),
+            angular_velocity=frozen(motion.w[bodies]),
+            angular_acceleration=frozen(motion.alpha[bodies]),
         )
 
     # ---------------------------------------------------------------- output

@@ -48,6 +48,7 @@ import scipy.linalg as sla
 
 from modalink.solvers.eigen._linalg import inertia_below
 from modalink.solvers.eigen._types import FloatArray
+from modalink.vocabulary import frozen, json_float
 
 __all__ = [
     "FLEXIBILITY_SPREAD",
@@ -81,18 +82,6 @@ ORTHOGONALITY_THRESHOLD = 1e-10
 STURM_MARGIN = 1e-6
 #: Relative distance of the tightened Sturm bound (cluster just above).
 STURM_TIGHT_MARGIN = 1e-9
-
-
-def _readonly(a: Any, dtype: Any = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.setflags(write=False)
-    return arr
-
-
-def _json_float(x: float | None) -> float | None:
-    if x is None or not math.isfinite(x):
-        return None
-    return float(x)
 
 
 @dataclass(frozen=True)
@@ -184,8 +173,8 @@ class Certificate:
     rounding_note: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "relative_residuals", _readonly(self.relative_residuals))
-        object.__setattr__(self, "rounding_gaps", _readonly(self.rounding_gaps))
+        object.__setattr__(self, "relative_residuals", frozen(self.relative_residuals))
+        object.__setattr__(self, "rounding_gaps", frozen(self.rounding_gaps))
 
     @property
     def passed(self) -> bool:
@@ -195,15 +184,15 @@ class Certificate:
     def to_json(self) -> dict[str, Any]:
         """Return the certificate as a JSON-serializable dict (non-finite values -> None)."""
         return {
-            "max_relative_residual": _json_float(self.max_relative_residual),
-            "max_orthogonality_error": _json_float(self.max_orthogonality_error),
+            "max_relative_residual": json_float(self.max_relative_residual),
+            "max_orthogonality_error": json_float(self.max_orthogonality_error),
             "sturm_count": int(self.sturm_count),
             "sturm_ok": bool(self.sturm_ok),
             "iterations": int(self.iterations),
             "seconds": float(self.seconds),
-            "relative_residuals": [_json_float(float(r)) for r in self.relative_residuals],
+            "relative_residuals": [json_float(float(r)) for r in self.relative_residuals],
             "sturm_expected": int(self.sturm_expected),
-            "sturm_bound": _json_float(self.sturm_bound),
+            "sturm_bound": json_float(self.sturm_bound),
             "sturm_method": self.sturm_method,
             "sturm_note": self.sturm_note,
             "skipped_below": int(self.skipped_below),
@@ -216,8 +205,8 @@ class Certificate:
             "passed": self.passed,
             "failures": list(self.failures),
             "deflation_passes": int(self.deflation_passes),
-            "max_rounding_gap": _json_float(self.max_rounding_gap),
-            "rounding_gaps": [_json_float(float(g)) for g in self.rounding_gaps],
+            "max_rounding_gap": json_float(self.max_rounding_gap),
+            "rounding_gaps": [json_float(float(g)) for g in self.rounding_gaps],
             "rounding_threshold": self.rounding_threshold,
             "rounding_note": self.rounding_note,
         }

@@ -30,7 +30,7 @@ from modalink.exceptions import (
 from modalink.solvers.eigen._linalg import factorize, m_orthonormalize, shifted
 from modalink.solvers.eigen._types import FloatArray, ProblemInfo, RawSolution, RngLike
 from modalink.solvers.eigen.certificate import Certificate, certify, normalize
-from modalink.vocabulary import DEFAULT_SEED, DEFAULT_SOLVER, SOLVERS, SolverName
+from modalink.vocabulary import DEFAULT_SEED, DEFAULT_SOLVER, SOLVERS, SolverName, frozen
 
 __all__ = ["DEFAULT_SEED", "SOLVERS", "SYMMETRY_RTOL", "Modes", "problem_info", "solve_modes"]
 
@@ -40,12 +40,6 @@ SYMMETRY_RTOL = 1e-10
 #: Seed of the start vectors when ``rng`` is None (results are reproducible by default).
 #: Repair passes (backend run deflated against the modes found) when modes were missed.
 MAX_DEFLATION_PASSES = 2
-
-
-def _readonly(a: Any, dtype: Any = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -82,10 +76,10 @@ class Modes:
     massless_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "eigenvalues", _readonly(self.eigenvalues))
-        object.__setattr__(self, "frequencies_hz", _readonly(self.frequencies_hz))
-        object.__setattr__(self, "shapes", _readonly(self.shapes))
-        object.__setattr__(self, "massless_index", _readonly(self.massless_index, np.intp))
+        object.__setattr__(self, "eigenvalues", frozen(self.eigenvalues))
+        object.__setattr__(self, "frequencies_hz", frozen(self.frequencies_hz))
+        object.__setattr__(self, "shapes", frozen(self.shapes))
+        object.__setattr__(self, "massless_index", frozen(self.massless_index, np.intp))
 
     @property
     def count(self) -> int:

@@ -18,7 +18,6 @@ vector analysis", Proc. 1st IMAC, 1982) ``MAC_ij = |a_i^T W b_j|^2 / ((a_i^T W a
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -29,6 +28,7 @@ import scipy.sparse as sp
 from modalink.exceptions import InputError
 from modalink.solvers.eigen._types import FloatArray
 from modalink.solvers.eigen.interface import Modes
+from modalink.vocabulary import frozen, json_float
 
 __all__ = ["DEFAULT_DIRECTIONS", "Participation", "mac", "participation"]
 
@@ -36,17 +36,8 @@ __all__ = ["DEFAULT_DIRECTIONS", "Participation", "mac", "participation"]
 DEFAULT_DIRECTIONS: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
 
 
-def _readonly(a: Any) -> FloatArray:
-    arr = np.array(a, dtype=float, copy=True)
-    arr.setflags(write=False)
-    return arr
-
-
 def _json_list(a: np.ndarray) -> list[Any]:
-    return [
-        _json_list(row) if np.ndim(row) else (float(row) if math.isfinite(row) else None)
-        for row in a
-    ]
+    return [_json_list(row) if np.ndim(row) else json_float(float(row)) for row in a]
 
 
 @dataclass(frozen=True)
@@ -75,10 +66,10 @@ class Participation:
 
     def __post_init__(self) -> None:
         for name in ("factors", "effective_masses", "total_masses", "cumulative_fractions"):
-            object.__setattr__(self, name, _readonly(getattr(self, name)))
+            object.__setattr__(self, name, frozen(getattr(self, name)))
 
     def to_json(self) -> dict[str, Any]:
-        """Return a JSON-serializable dict (``nan`` -> ``None``); rows are modes."""
+        """A JSON-serializable dict (rows are modes; non-finite numbers by ``json_float``)."""
         return {
             "directions": list(self.directions),
             "factors": _json_list(self.factors),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -16,7 +16,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.exceptions import InputError, SingularSystemError
-from modalink.vocabulary import FloatArray
+from modalink.vocabulary import FloatArray, read_only
 
 __all__ = [
     "Factorized",
@@ -60,15 +60,6 @@ def as_nonnegative_int(value: Any, name: str) -> int:
     if out < 0:
         raise InputError(f"{name} must be an integer >= 0, got {value!r}")
     return out
-
-
-_ArrayT = TypeVar("_ArrayT", bound=np.ndarray)
-
-
-def read_only(array: _ArrayT) -> _ArrayT:
-    """Mark ``array`` read-only in place and return it."""
-    array.flags.writeable = False
-    return array
 
 
 def as_vector(value: ArrayLike | None, n: int, name: str, t: float | None = None) -> FloatArray:
