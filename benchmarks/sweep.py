@@ -63,7 +63,10 @@ def main() -> None:
         for label, solver, warm in (("subspace (warm)", "subspace", True),
                                     ("arpack (cold)", "arpack", False)):  # fmt: skip
             t0 = time.perf_counter()
-            res = sweep(scene, 0.0, stop, step, args.modes, solver=solver, warm_start=warm)
+            res = sweep(
+                scene, start_deg=0.0, stop_deg=stop, step_deg=step, count=args.modes,
+                solver=solver, warm_start=warm,
+            )  # fmt: skip
             total = time.perf_counter() - t0
             rows.append((label, total / args.positions, res))
         ref = float(rows[1][2].eigen_seconds.mean())

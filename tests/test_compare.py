@@ -57,7 +57,7 @@ def paper() -> Comparison:
     # The moving linkage over 0.1 crank revolution (12 steps of 3 degrees): short, so the
     # kinematics + assembly + factorization of every step stays within the test budget.
     grid = CompareGrid(revolutions=0.1, dt_factors=(1.0, 0.5))
-    return compare(load_scene(PAPER), grid)
+    return compare(load_scene(PAPER), grid=grid)
 
 
 def _modal(c: Comparison, integration: str, sc: bool) -> dict[object, float]:
@@ -239,7 +239,7 @@ def test_moving_requested_integrators():
         revolutions=0.02,
         reference_factor=2,
     )
-    c = compare(load_scene(PAPER), grid)
+    c = compare(load_scene(PAPER), grid=grid)
     assert [r.integrator for r in c.runs] == ["hht", "generalized-alpha"]
     assert all(r.refused is None and math.isfinite(r.max_rel_error) for r in c.runs)
     assert [n for n in c.notes if "skipped" in n] == [

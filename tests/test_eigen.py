@@ -147,7 +147,7 @@ def clusters(lam: np.ndarray, rtol: float = 1e-8) -> list[np.ndarray]:
 def test_properties_against_dense_reference(backend: Any, problem: str) -> None:
     build, count = PROBLEMS[problem]
     K, M = build()
-    modes = solve_modes(K, M, count, solver=backend, rng=1)
+    modes = solve_modes(K, M, count, solver=backend, seed=1)
     cert = modes.certificate
     assert cert.passed, cert.failures
     assert cert.max_relative_residual <= 1e-8
@@ -383,12 +383,12 @@ def test_residual_failure_detected() -> None:
 
 def test_warm_start_needs_fewer_iterations() -> None:
     K, M = chain(300)
-    cold = solve_modes(K, M, 8, solver="subspace", rng=4)
+    cold = solve_modes(K, M, 8, solver="subspace", seed=4)
     # the previous crank position: a slightly perturbed pair
     scale = sp.diags(1.0 + 1e-4 * np.sin(np.arange(300.0)))  # 1e-4 relative change
     K2 = sp.csr_matrix(scale @ K @ scale)
-    previous = solve_modes(K2, M, 8, solver="subspace", rng=4)
-    warm = solve_modes(K, M, 8, solver="subspace", rng=4, start=previous.shapes)
+    previous = solve_modes(K2, M, 8, solver="subspace", seed=4)
+    warm = solve_modes(K, M, 8, solver="subspace", seed=4, start=previous.shapes)
     assert warm.certificate.passed
     np.testing.assert_allclose(warm.eigenvalues, cold.eigenvalues, rtol=1e-10)
     assert warm.certificate.iterations < cold.certificate.iterations
@@ -423,9 +423,9 @@ def test_convergence_error_carries_partial_modes() -> None:
 )
 def test_reproducible_with_same_seed(backend: Any) -> None:
     K, M = chain(150)
-    a = solve_modes(K, M, 6, solver=backend, rng=123)
-    b = solve_modes(K, M, 6, solver=backend, rng=123)
-    c = solve_modes(K, M, 6, solver=backend, rng=np.random.default_rng(123))
+    a = solve_modes(K, M, 6, solver=backend, seed=123)
+    b = solve_modes(K, M, 6, solver=backend, seed=123)
+    c = solve_modes(K, M, 6, solver=backend, seed=np.random.default_rng(123))
     np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
     np.testing.assert_array_equal(a.shapes, b.shapes)
     np.testing.assert_array_equal(a.shapes, c.shapes)

@@ -40,7 +40,7 @@ def test_symmetric_star_repeated_frequencies(backend, star_matrices):
     # frequency has multiplicity exactly 3. The lowest is the weak-axis (Iz) bending of a
     # cantilever, beta L = 1.8751... (Euler-Bernoulli roots, modalink.validation.beams).
     K, M = star_matrices.K, star_matrices.M
-    modes = solve_modes(K, M, 9, solver=backend, rng=1)
+    modes = solve_modes(K, M, 9, solver=backend, seed=1)
     f = np.asarray(modes.frequencies_hz)
     ref = scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, 8])
     np.testing.assert_allclose(modes.eigenvalues, ref, rtol=1e-9)
@@ -72,7 +72,7 @@ def test_lumped_without_rotary_inertia_equals_condensed_dense(backend):
         K[np.ix_(massless, massless)], K[np.ix_(massless, massive)]
     )
     ref = scipy.linalg.eigh(kc, M[np.ix_(massive, massive)], eigvals_only=True)[:9]
-    modes = solve_modes(mats.K, mats.M, 9, solver=backend, rng=2)
+    modes = solve_modes(mats.K, mats.M, 9, solver=backend, seed=2)
     np.testing.assert_allclose(modes.eigenvalues, ref, rtol=1e-9)
     assert modes.massless_dofs == len(massless)
     assert modes.certificate.sturm_ok

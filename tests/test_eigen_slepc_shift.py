@@ -255,6 +255,6 @@ def test_default_factorization_is_cholesky_near_singular() -> None:
     # seeds (measured when the default was LU); Cholesky of the positive definite K ~1e-11.
     K, M = _sprung_free_beam(1e-10)
     for seed in range(4):
-        modes = solve_modes(K, M, 8, solver="slepc", rng=seed)
+        modes = solve_modes(K, M, 8, solver="slepc", seed=seed)
         assert modes.certificate.passed, modes.certificate.failures
         assert modes.certificate.max_relative_residual < 1e-9

@@ -27,8 +27,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from modalink import parse_scene
-from modalink.scene.sections import rectangle
 from modalink.exceptions import SingularSystemError
+from modalink.scene.sections import rectangle
 from modalink.validation import beams
 
 E, NU, RHO = 2.0e11, 0.3, 7850.0

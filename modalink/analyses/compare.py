@@ -43,6 +43,7 @@ from modalink.exceptions import InputError
 from modalink.scene.types import Scene, TransientAnalysis
 from modalink.solvers.threads import blas_threads
 from modalink.vocabulary import (
+    INTEGRATORS,
     MODAL_INTEGRATIONS,
     IntegratorName,
     ModalIntegration,
@@ -110,12 +111,7 @@ class CompareGrid:
     modal_integrations: tuple[ModalIntegration, ...] = MODAL_INTEGRATIONS
     modal_dt_factors: tuple[float, ...] = (1.0,)
     dt_factors: tuple[float, ...] = (1.0, 0.5, 2.0)
-    integrators: tuple[DirectIntegrator, ...] = (
-        "newmark",
-        "hht",
-        "generalized-alpha",
-        "central-difference",
-    )
+    integrators: tuple[DirectIntegrator, ...] = INTEGRATORS
     duration: float | None = None
     revolutions: float | None = 0.25
     reference_factor: int = 8
@@ -515,7 +511,7 @@ def _timed(scene: Scene, path: PathName, req: TransientAnalysis) -> tuple[Simula
 
 
 def compare(
-    scene: Scene, grid: CompareGrid | None = None, progress: Progress | None = None
+    scene: Scene, *, grid: CompareGrid | None = None, progress: Progress | None = None
 ) -> Comparison:
     """Run the grid of modal and direct transients and measure them against the reference.
 

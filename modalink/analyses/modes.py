@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from modalink.assembly.configuration import configure
 from modalink.scene.types import DOF_NAMES, Scene
 from modalink.solvers.eigen import Modes, solve_modes
-from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SOLVER
+from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SEED, DEFAULT_SOLVER
 
 __all__ = ["ModalAnalysis", "modal_analysis"]
 
@@ -78,13 +78,14 @@ class ModalAnalysis:
 
 def modal_analysis(
     scene: Scene,
+    *,
     count: int | None = None,
     solver: str | None = None,
-    angle: float | None = None,
+    theta: float | None = None,
     tolerance: float | None = None,
-    seed: int = 0,
+    seed: int = DEFAULT_SEED,
 ) -> ModalAnalysis:
-    """Solve the eigenproblem of a scene at θ0 (or crank angle ``angle``, rad).
+    """Solve the eigenproblem of a scene at θ0 (or crank angle ``theta``, rad).
 
     Defaults come from the scene's ``[analysis.modes]``, else 10 modes by subspace iteration.
     """
@@ -92,7 +93,7 @@ def modal_analysis(
     count = count if count is not None else (req.count if req else DEFAULT_MODE_COUNT)
     solver = solver if solver is not None else (req.solver if req else DEFAULT_SOLVER)
     tolerance = tolerance if tolerance is not None else (req.tolerance if req else 1e-10)
-    config = configure(scene, angle)
+    config = configure(scene, theta)
     mats = config.matrices(check=True)
     modes = solve_modes(
         mats.K,
@@ -100,7 +101,7 @@ def modal_analysis(
         count,
         solver=solver,  # type: ignore[arg-type]
         tolerance=tolerance,
-        rng=np.random.default_rng(seed),
+        seed=seed,
     )
     n_nodes = config.mesh.n_nodes
     u = np.asarray(mats.T @ modes.shapes)[: 6 * n_nodes]  # (6N, count)

@@ -31,7 +31,7 @@ from modalink.exceptions import InputError
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
 from modalink.solvers.threads import small_model_threads
-from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SOLVER, SolverName, frozen
+from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SEED, DEFAULT_SOLVER, SolverName, frozen
 
 __all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
 
@@ -195,6 +195,7 @@ def sweep_angles(start_deg: float, stop_deg: float, step_deg: float) -> NDArray[
 
 def sweep(
     scene: Scene,
+    *,
     start_deg: float | None = None,
     stop_deg: float | None = None,
     step_deg: float | None = None,
@@ -202,7 +203,7 @@ def sweep(
     solver: SolverName = DEFAULT_SOLVER,
     warm_start: bool = True,
     tolerance: float = 1e-10,
-    seed: int = 0,
+    seed: int = DEFAULT_SEED,
     progress: Progress | None = None,
 ) -> SweepResult:
     """Natural frequencies of a mechanism per crank position, tracked by MAC.
@@ -296,7 +297,7 @@ def _sweep_loop(
             solver=solver,
             tolerance=tolerance,
             start=start,
-            rng=rng,
+            seed=rng,
         )
         shapes = np.asarray(modes.shapes)
         if prev_shapes is not None:

@@ -252,6 +252,7 @@ def _modes(
 def simulate(
     scene: Scene,
     path: Path | None = None,
+    *,
     request: TransientAnalysis | None = None,
     initial: Literal["rest", "static"] | None = None,
 ) -> SimulationResult:

@@ -71,7 +71,7 @@ def _cmd_modes(args: argparse.Namespace) -> Outcome:
         scene,
         count=args.count,
         solver=args.solver,
-        angle=None if args.angle_deg is None else math.radians(args.angle_deg),
+        theta=None if args.angle_deg is None else math.radians(args.angle_deg),
         tolerance=args.tolerance,
         seed=args.seed,
     )
@@ -208,7 +208,7 @@ def _cmd_compare(args: argparse.Namespace) -> Outcome:
     if args.dt_factors is not None:
         changes["dt_factors"] = tuple(args.dt_factors)
     grid = dataclasses.replace(CompareGrid(), **changes)
-    result = compare(scene, grid, progress=_progress("compare"))
+    result = compare(scene, grid=grid, progress=_progress("compare"))
     text = result.to_text()
     if args.output is not None:
         files = write_compare(result, args.output, title=scene.title)

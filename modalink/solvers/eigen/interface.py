@@ -37,7 +37,6 @@ __all__ = ["DEFAULT_SEED", "SOLVERS", "SYMMETRY_RTOL", "Modes", "problem_info", 
 #: Backend names accepted by :func:`solve_modes`.
 #: Relative tolerance of the symmetry check, ``max|A - A^T| <= rtol * max|A|``.
 SYMMETRY_RTOL = 1e-10
-#: Seed of the start vectors when ``rng`` is None (results are reproducible by default).
 #: Repair passes (backend run deflated against the modes found) when modes were missed.
 MAX_DEFLATION_PASSES = 2
 
@@ -182,16 +181,16 @@ def problem_info(K: Any, M: Any) -> ProblemInfo:
     )
 
 
-def _resolve_rng(rng: RngLike) -> tuple[np.random.Generator, int | None]:
-    if rng is None:
+def _resolve_seed(seed: RngLike) -> tuple[np.random.Generator, int | None]:
+    if seed is None:
         return np.random.default_rng(DEFAULT_SEED), DEFAULT_SEED
-    if isinstance(rng, np.random.Generator):
-        return rng, None
-    if isinstance(rng, numbers.Integral) and not isinstance(rng, bool):
-        if int(rng) < 0:
-            raise InputError(f"rng seed must be non-negative, got {rng!r}")
-        return np.random.default_rng(int(rng)), int(rng)
-    raise InputError(f"rng must be a numpy Generator, an int seed or None, got {rng!r}")
+    if isinstance(seed, np.random.Generator):
+        return seed, None
+    if isinstance(seed, numbers.Integral) and not isinstance(seed, bool):
+        if int(seed) < 0:
+            raise InputError(f"seed must be non-negative, got {seed!r}")
+        return np.random.default_rng(int(seed)), int(seed)
+    raise InputError(f"seed must be a numpy Generator, an int or None, got {seed!r}")
 
 
 def _validate_scalar_args(
@@ -355,7 +354,7 @@ def solve_modes(
     tolerance: float = 1e-10,
     shift: float | None = None,
     start: Any = None,
-    rng: RngLike = None,
+    seed: RngLike = None,
     on_failure: Literal["raise", "warn"] = "raise",
     max_iterations: int | None = None,
     backend_options: dict[str, Any] | None = None,
@@ -390,8 +389,8 @@ def solve_modes(
         first ``m`` iteration vectors of ``subspace`` (``m <= q = min(2 count, count + 8)``),
         the initial space of SLEPc, the sum of its columns is ARPACK's ``v0``; ignored by
         ``dense``.
-    rng
-        Generator or int seed of the random start vectors; ``None`` means seed 0, so
+    seed
+        Int seed or Generator of the random start vectors; ``None`` means seed 0, so
         results are reproducible by default.
     on_failure
         ``"raise"``: a failed certificate raises :class:`CertificateError`; ``"warn"``:
@@ -454,7 +453,7 @@ def solve_modes(
             f"(n = {n} DOFs, {n - info.finite_size} massless)"
         )
     start_arr = _validate_start(start, n, info.finite_size)
-    generator, seed = _resolve_rng(rng)
+    generator, seed_used = _resolve_seed(seed)
     module = importlib.import_module(f"modalink.solvers.eigen.{solver}")
     options = dict(backend_options or {})
     unknown = sorted(set(options) - set(module.OPTIONS))
@@ -481,10 +480,12 @@ def solve_modes(
     except ConvergenceError as exc:
         partial = exc.partial
         if isinstance(partial, RawSolution) and partial.vectors.shape[1] > 0:
-            modes = _build(Kc, Mc, partial, info=info, solver=solver, shift=sigma, seed=seed, t0=t0)
+            modes = _build(
+                Kc, Mc, partial, info=info, solver=solver, shift=sigma, seed=seed_used, t0=t0
+            )
             raise ConvergenceError(str(exc), partial=modes) from exc
         raise ConvergenceError(str(exc), partial=None) from exc
-    modes = _build(Kc, Mc, raw, info=info, solver=solver, shift=sigma, seed=seed, t0=t0)
+    modes = _build(Kc, Mc, raw, info=info, solver=solver, shift=sigma, seed=seed_used, t0=t0)
     passes = 0
     while solver != "dense" and passes < MAX_DEFLATION_PASSES and _missed(modes.certificate):
         found = np.array(modes.shapes)
@@ -510,7 +511,7 @@ def solve_modes(
         passes += 1
         merged = _merge(Kc, Mc, modes, raw, extra, count, sigma)
         modes = _build(
-            Kc, Mc, merged, info=info, solver=solver, shift=sigma, seed=seed, t0=t0,
+            Kc, Mc, merged, info=info, solver=solver, shift=sigma, seed=seed_used, t0=t0,
             deflation_passes=passes,
         )  # fmt: skip
     if shift is None:
