@@ -5,7 +5,7 @@ prismatic joints and driven at one revolute joint; :class:`MechanismSolver` solv
 constraint equations by Newton–Raphson with continuation in the crank angle (so every position
 stays on the scene's assembly branch), and the velocity and acceleration equations by
 least squares (planar loops written in 3-D are over-constrained). :func:`check_assembly` is run
-by the scene loader: the coordinates must satisfy every joint at θ0 and leave one degree of
+by ``modalink.load_scene``: the coordinates must satisfy every joint at θ0 and leave one degree of
 freedom, the drive's.
 
 >>> from modalink import load_scene                           # doctest: +SKIP

@@ -1,4 +1,4 @@
-"""Assembly and mobility checks of a scene's mechanism at θ0 (run by the scene loader)."""
+"""Assembly and mobility checks of a scene's mechanism at θ0 (run by ``modalink.load_scene``)."""
 
 from __future__ import annotations
 

@@ -126,7 +126,7 @@ class MechanismSolver:
     Parameters
     ----------
     scene
-        A scene with a ``[mechanism]`` (as returned by :func:`modalink.scene.load_scene`,
+        A scene with a ``[mechanism]`` (as returned by :func:`modalink.load_scene`,
         which has already run :func:`~modalink.kinematics.check_assembly`).
     options
         Tolerances; the defaults suit mechanisms of any size (everything is scaled).
