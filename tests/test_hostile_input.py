@@ -23,11 +23,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from modalink import run
 from modalink.analyses.modes import modal_analysis
-from modalink.analyses.run import RunResult, run
+from modalink.analyses.run import RunResult
 from modalink.analyses.summary import summarize
 from modalink.analyses.sweep import sweep
 from modalink.analyses.transient import simulate
+from modalink.assembly import load_scene, parse_scene
 from modalink.cli.main import main
 from modalink.exceptions import (
     InputError,
@@ -38,7 +40,6 @@ from modalink.exceptions import (
 )
 from modalink.kinematics import MechanismSolver, NearSingularWarning, SolverOptions, kinematics
 from modalink.reports.html import write_report
-from modalink.scene import load_scene, parse_scene
 from modalink.solvers.eigen import solve_modes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -280,7 +281,7 @@ def _no_computation(monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("the scene was loaded before the output path was checked")
 
-    monkeypatch.setattr("modalink.scene.load_scene", fail)
+    monkeypatch.setattr("modalink.assembly.load_scene", fail)
 
 
 @pytest.mark.parametrize("command", ["simulate", "sweep", "compare", "run"])
@@ -320,6 +321,7 @@ def test_run_refuses_a_foreign_folder(capsys, monkeypatch, tmp_path):
 def _frame_run(tmp_path: Path) -> tuple[object, RunResult]:
     scene = parse_scene(frame_text(extra=TRANSIENT), file="frame+transient.toml")
     result = RunResult(
+        scene=scene,
         summary=summarize(scene),
         modes=None,
         sweep=None,
@@ -336,7 +338,7 @@ def test_report_folder_replaced_whole(tmp_path):
     out.mkdir()
     (out / "report.html").write_text("old report")
     (out / "sweep.csv").write_text("old sweep of another scene")
-    files = write_report(scene, result, out)
+    files = write_report(result, out).files
     assert files["report"] == out / "report.html"
     assert all(p.is_file() and p.parent == out for p in files.values())
     assert not (out / "sweep.csv").exists()  # nothing of the old run is mixed in
@@ -354,7 +356,7 @@ def test_interrupted_report_leaves_old_folder(tmp_path, monkeypatch):
 
     monkeypatch.setattr("modalink.reports.html.write_text", interrupt)
     with pytest.raises(KeyboardInterrupt):
-        write_report(scene, result, out)
+        write_report(result, out)
     assert sorted(p.name for p in out.iterdir()) == ["report.html"]
     assert (out / "report.html").read_text() == "old report"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]  # no staging, no .tmp
@@ -522,8 +524,8 @@ def test_modal_analysis_wrong_types():
         modal_analysis(scene, count="3")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="seed: must be >= 0, got -1"):
         modal_analysis(scene, seed=-1)
-    with pytest.raises(InputError, match="angle: expected a finite number, got nan"):
-        modal_analysis(load_scene(FOURBAR), angle=math.nan)
+    with pytest.raises(InputError, match="theta: expected a finite number, got nan"):
+        modal_analysis(load_scene(FOURBAR), theta=math.nan)
 
 
 def test_simulate_bogus_initial():

@@ -13,8 +13,9 @@ from pathlib import Path
 
 from modalink.analyses.run import RunResult
 from modalink.analyses.summary import summarize
+from modalink.assembly import load_scene, parse_scene
 from modalink.reports.html import write_report
-from modalink.scene import Scene, load_scene, parse_scene
+from modalink.scene import Scene
 from modalink.scene.types import AnalysisRequests
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,10 +29,10 @@ PAPER_WORDS = ("paper", "Temirbekov", "reconstruction", "2 %", "xi=0.02", "Newma
 def report_only(scene: Scene, folder: Path) -> str:
     """The report of ``scene`` with no analysis stage run (only its model section)."""
     result = RunResult(
-        summary=summarize(scene), modes=None, sweep=None, transients=(), comparison=None,
-        stability=None, seconds={"check": 0.0},
+        scene=scene, summary=summarize(scene), modes=None, sweep=None, transients=(),
+        comparison=None, stability=None, seconds={"check": 0.0},
     )  # fmt: skip
-    write_report(scene, result, folder)
+    write_report(result, folder)
     return (folder / "report.html").read_text(encoding="utf-8")
 
 

@@ -121,7 +121,7 @@ def test_scene_format_documents_every_loader_key():
 
 
 def test_scene_format_example_is_a_valid_scene():
-    from modalink.scene import parse_scene
+    from modalink.assembly import parse_scene
 
     text = (ROOT / "docs" / "scene-format.md").read_text(encoding="utf-8")
     example = re.findall(r"```toml\n(.*?)```", text, re.DOTALL)[0]

@@ -16,11 +16,13 @@ from modalink.analyses._entry import (
     require_number,
     require_scene,
 )
+from modalink.assembly.configuration import configure
 from modalink.exceptions import SceneError
 from modalink.limits import check_limit
 from modalink.scene.types import DOF_NAMES, Scene
 from modalink.solvers.eigen import Modes, solve_modes
-from modalink.solvers.eigen.interface import DENSE_ARRAYS, SOLVERS
+from modalink.solvers.eigen.interface import DENSE_ARRAYS
+from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SEED, DEFAULT_SOLVER, SOLVERS
 
 __all__ = ["ModalAnalysis", "modal_analysis"]
 
@@ -86,13 +88,14 @@ class ModalAnalysis:
 
 def modal_analysis(
     scene: Scene,
+    *,
     count: int | None = None,
     solver: str | None = None,
-    angle: float | None = None,
+    theta: float | None = None,
     tolerance: float | None = None,
-    seed: int = 0,
+    seed: int = DEFAULT_SEED,
 ) -> ModalAnalysis:
-    """Solve the eigenproblem of a scene at θ0 (or crank angle ``angle``, rad).
+    """Solve the eigenproblem of a scene at θ0 (or crank angle ``theta``, rad).
 
     Defaults come from the scene's ``[analysis.modes]``, else 10 modes by subspace iteration.
     """
@@ -101,16 +104,16 @@ def modal_analysis(
     req = scene.analysis.modes
     count_key = "count" if count is not None else "analysis.modes.count"
     solver_key = "solver" if solver is not None else "analysis.modes.solver"
-    count = count if count is not None else (req.count if req else 10)
-    solver = solver if solver is not None else (req.solver if req else "subspace")
+    count = count if count is not None else (req.count if req else DEFAULT_MODE_COUNT)
+    solver = solver if solver is not None else (req.solver if req else DEFAULT_SOLVER)
     tolerance = tolerance if tolerance is not None else (req.tolerance if req else 1e-10)
     count = require_int(fn, "count", count, minimum=1)
     require_choice(fn, "solver", solver, SOLVERS)
     tolerance = require_number(fn, "tolerance", tolerance, positive=True)
     seed = require_int(fn, "seed", seed, minimum=0)
-    if angle is not None:
-        angle = require_number(fn, "angle", angle)
-    config = scene.at(angle)
+    if theta is not None:
+        theta = require_number(fn, "theta", theta)
+    config = configure(scene, theta)
     mats = config.matrices(check=True)
     finite = mats.n - mats.massless_dofs
     if count > finite:
@@ -135,7 +138,7 @@ def modal_analysis(
             count,
             solver=solver,  # type: ignore[arg-type]
             tolerance=tolerance,
-            rng=np.random.default_rng(seed),
+            seed=seed,
         )
     n_nodes = config.mesh.n_nodes
     u = np.asarray(mats.T @ modes.shapes)[: 6 * n_nodes]  # (6N, count)

@@ -33,12 +33,20 @@ from modalink.analyses._entry import (
     require_number,
     require_scene,
 )
+from modalink.assembly.configuration import configure
 from modalink.exceptions import InputError, SceneError
 from modalink.limits import check_limit
 from modalink.scene.types import Scene
 from modalink.solvers.eigen import mac, solve_modes
-from modalink.solvers.eigen.interface import SOLVERS
 from modalink.solvers.threads import small_model_threads
+from modalink.vocabulary import (
+    DEFAULT_MODE_COUNT,
+    DEFAULT_SEED,
+    DEFAULT_SOLVER,
+    SOLVERS,
+    SolverName,
+    frozen,
+)
 
 __all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
 
@@ -48,12 +56,6 @@ VEERING_MAC = 0.9
 TRACK_WARNING_MAC = 0.5
 
 Progress = Callable[[int, int], None]
-
-
-def _readonly(a: Any, dtype: Any = float) -> NDArray[Any]:
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -208,14 +210,15 @@ def sweep_angles(start_deg: float, stop_deg: float, step_deg: float) -> NDArray[
 
 def sweep(
     scene: Scene,
+    *,
     start_deg: float | None = None,
     stop_deg: float | None = None,
     step_deg: float | None = None,
     count: int | None = None,
-    solver: Literal["subspace", "arpack", "slepc", "dense"] = "subspace",
+    solver: SolverName = DEFAULT_SOLVER,
     warm_start: bool = True,
     tolerance: float = 1e-10,
-    seed: int = 0,
+    seed: int = DEFAULT_SEED,
     progress: Progress | None = None,
 ) -> SweepResult:
     """Natural frequencies of a mechanism per crank position, tracked by MAC.
@@ -255,7 +258,7 @@ def sweep(
     start_deg = start_deg if start_deg is not None else (req.start_deg if req else 0.0)
     stop_deg = stop_deg if stop_deg is not None else (req.stop_deg if req else 357.0)
     step_deg = step_deg if step_deg is not None else (req.step_deg if req else 3.0)
-    count = count if count is not None else (req.count if req else 10)
+    count = count if count is not None else (req.count if req else DEFAULT_MODE_COUNT)
     start_deg = require_number(fn, "start_deg", start_deg)
     stop_deg = require_number(fn, "stop_deg", stop_deg)
     step_deg = require_number(fn, "step_deg", step_deg, positive=True)
@@ -281,7 +284,7 @@ def sweep(
         detail=f"{start_deg:g} .. {stop_deg:g} deg in steps of {step_deg:g} deg",
     )
     angles = sweep_angles(start_deg, stop_deg, step_deg)
-    n_free = scene.at().dofmap.n_free
+    n_free = configure(scene, None).dofmap.n_free
     if count > n_free:  # before the (angles x count) arrays are allocated
         raise SceneError(
             scene.file,
@@ -307,7 +310,7 @@ def _sweep_loop(
     states: Any,
     count: int,
     guard: int,
-    solver: Literal["subspace", "arpack", "slepc", "dense"],
+    solver: SolverName,
     warm_start: bool,
     tolerance: float,
     rng: np.random.Generator,
@@ -327,7 +330,7 @@ def _sweep_loop(
     prev_shapes: NDArray[np.float64] | None = None
     history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
     for k, (angle, state) in enumerate(zip(angles, states, strict=False)):
-        config = scene.at(math.radians(float(angle)), kinematic_state=state)
+        config = configure(scene, math.radians(float(angle)), state)
         mats = config.matrices(check=(k == 0))
         finite = mats.n - mats.massless_dofs
         p = min(count + guard, finite)
@@ -343,7 +346,7 @@ def _sweep_loop(
             solver=solver,
             tolerance=tolerance,
             start=start,
-            rng=rng,
+            seed=rng,
         )
         shapes = np.asarray(modes.shapes)
         if prev_shapes is not None:
@@ -367,16 +370,16 @@ def _sweep_loop(
 
     events = _events(angles, tracked, history)
     return SweepResult(
-        angles_deg=_readonly(angles),
-        frequencies_hz=_readonly(tracked),
-        sorted_frequencies_hz=_readonly(sorted_f),
-        track_order=_readonly(order, dtype=np.int64),
-        track_mac=_readonly(track_mac),
+        angles_deg=frozen(angles),
+        frequencies_hz=frozen(tracked),
+        sorted_frequencies_hz=frozen(sorted_f),
+        track_order=frozen(order, dtype=np.int64),
+        track_mac=frozen(track_mac),
         events=events,
-        iterations=_readonly(iterations, dtype=np.int64),
-        eigen_seconds=_readonly(eigen_seconds),
-        max_residual=_readonly(max_res),
-        sturm_ok=_readonly(sturm, dtype=bool),
+        iterations=frozen(iterations, dtype=np.int64),
+        eigen_seconds=frozen(eigen_seconds),
+        max_residual=frozen(max_res),
+        sturm_ok=frozen(sturm, dtype=bool),
         seconds=time.perf_counter() - t0,
         solver=solver,
         warm_start=warm_start,

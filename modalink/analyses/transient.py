@@ -28,7 +28,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from modalink.analyses._entry import in_scene, require_choice, require_scene
-from modalink.assembly.configuration import Configuration, SystemMatrices
+from modalink.assembly.configuration import Configuration, SystemMatrices, configure
 from modalink.exceptions import InputError, SceneError
 from modalink.limits import check_limit
 from modalink.scene.types import OutputRequest, Scene, TransientAnalysis
@@ -52,10 +52,11 @@ from modalink.solvers.time.varying import (
     direct_varying,
     modal_varying,
 )
+from modalink.vocabulary import PATHS, PathName
 
 __all__ = ["DampingModel", "SimulationResult", "damping_model", "integrator_from", "simulate"]
 
-Path = Literal["direct", "modal"]
+Path = PathName
 
 
 @dataclass(frozen=True)
@@ -94,7 +95,7 @@ def damping_model(scene: Scene) -> DampingModel:
         return DampingModel("none")
     if d.kind == "rayleigh":
         if d.alpha != 0.0 or d.beta != 0.0:
-            mats = scene.at().matrices()
+            mats = configure(scene, None).matrices()
             with np.errstate(all="ignore"):
                 c_max = abs(d.alpha) * abs(mats.M).max() + abs(d.beta) * abs(mats.K).max()
             if not math.isfinite(float(c_max)):
@@ -107,7 +108,7 @@ def damping_model(scene: Scene) -> DampingModel:
         return DampingModel("rayleigh", alpha=d.alpha, beta=d.beta, description=d.describe())
     if d.kind == "modal":
         return DampingModel("modal", xi=d.xi[0], description=d.describe())
-    mats = scene.at().matrices()
+    mats = configure(scene, None).matrices()
     top = max(d.modes)
     modes = solve_modes(mats.K, mats.M, top, solver="subspace" if mats.n > 200 else "dense")
     w = np.sqrt(np.asarray(modes.eigenvalues))
@@ -271,6 +272,7 @@ def _modes(
 def simulate(
     scene: Scene,
     path: Path | None = None,
+    *,
     request: TransientAnalysis | None = None,
     initial: Literal["rest", "static"] | None = None,
 ) -> SimulationResult:
@@ -303,7 +305,7 @@ def simulate(
     if req is None:
         raise InputError(f"{scene.file}: simulate needs an [analysis.transient] table")
     chosen: Path = path if path is not None else req.paths[0]
-    if chosen not in ("direct", "modal"):
+    if chosen not in PATHS:
         raise InputError(f"{fn}: path: expected 'direct' or 'modal', got {chosen!r}")
     if initial is not None:
         require_choice(fn, "initial", initial, ("rest", "static"))
@@ -325,7 +327,7 @@ def _simulate(
     scene: Scene, req: TransientAnalysis, chosen: Path, start_kind: str, n_steps: int
 ) -> SimulationResult:
     damping = damping_model(scene)
-    config0 = scene.at()
+    config0 = configure(scene, None)
     mats0 = config0.matrices()
     S, names = _selector(config0, mats0, req.outputs)
     with small_model_threads(mats0.n):
@@ -450,7 +452,7 @@ def _moving(
         state = kin.at_time(t, previous[-1])
         previous[-1] = state
         kin_seconds[0] += time.perf_counter() - t0
-        config = scene.at(state.theta, kinematic_state=state)
+        config = configure(scene, state.theta, state)
         mats = config.matrices(check=False)
         C = damping.matrix(mats.K, mats.M)
         if damping.kind == "modal" and path == "direct":

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -32,11 +32,6 @@ if TYPE_CHECKING:
     from modalink.kinematics import KinematicState
 
 __all__ = ["Configuration", "SystemMatrices", "configure"]
-
-
-def _readonly(a: NDArray[Any]) -> NDArray[Any]:
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -288,7 +283,7 @@ def _joint_constraints(
 def configure(
     scene: Scene, theta: float | None, kinematic_state: KinematicState | None = None
 ) -> Configuration:
-    """Build the elastic model of ``scene`` at crank angle ``theta`` (see :meth:`Scene.at`)."""
+    """Build the elastic model of ``scene`` at crank angle ``theta`` (``CheckedScene.at``)."""
     if scene.mechanism is None:
         if theta is not None:
             raise InputError(

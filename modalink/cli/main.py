@@ -27,6 +27,7 @@ from typing import Any, NoReturn
 
 from modalink.exceptions import InputError, Interrupted, ModalinkError, NumericalError
 from modalink.reports.files import check_report_folder, json_default
+from modalink.vocabulary import DEFAULT_SOLVER, PATHS, SOLVERS
 
 __all__ = ["main"]
 
@@ -74,7 +75,7 @@ def _seed(text: str) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.summary import summarize
-    from modalink.scene import load_scene
+    from modalink.assembly import load_scene
 
     summary = summarize(load_scene(args.scene))
     return Outcome(summary.to_json(), summary.to_text())
@@ -82,14 +83,14 @@ def _cmd_check(args: argparse.Namespace) -> Outcome:
 
 def _cmd_modes(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.modes import modal_analysis
-    from modalink.scene import load_scene
+    from modalink.assembly import load_scene
 
     scene = load_scene(args.scene)
     result = modal_analysis(
         scene,
         count=args.count,
         solver=args.solver,
-        angle=None if args.angle_deg is None else math.radians(args.angle_deg),
+        theta=None if args.angle_deg is None else math.radians(args.angle_deg),
         tolerance=args.tolerance,
         seed=args.seed,
     )
@@ -113,8 +114,8 @@ def _progress(label: str) -> Callable[[int, int], None] | None:
 
 
 def _cmd_kinematics(args: argparse.Namespace) -> Outcome:
+    from modalink.assembly import load_scene
     from modalink.kinematics import kinematics
-    from modalink.scene import load_scene
 
     scene = load_scene(args.scene)
     if scene.mechanism is None:
@@ -140,8 +141,8 @@ def _cmd_kinematics(args: argparse.Namespace) -> Outcome:
 
 def _cmd_simulate(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.transient import simulate
+    from modalink.assembly import load_scene
     from modalink.reports.transient import write_simulation
-    from modalink.scene import load_scene
 
     scene = load_scene(args.scene)
     result = simulate(scene, path=args.path, initial=args.initial)
@@ -155,8 +156,8 @@ def _cmd_simulate(args: argparse.Namespace) -> Outcome:
 
 def _cmd_sweep(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.sweep import sweep
+    from modalink.assembly import load_scene
     from modalink.reports.sweep import write_sweep
-    from modalink.scene import load_scene
 
     scene = load_scene(args.scene)
     result = sweep(
@@ -178,8 +179,9 @@ def _cmd_sweep(args: argparse.Namespace) -> Outcome:
 
 
 def _cmd_run(args: argparse.Namespace) -> Outcome:
-    from modalink.analyses.run import run
-    from modalink.scene import load_scene
+    from modalink.analyses.run import run_analyses
+    from modalink.assembly import load_scene
+    from modalink.reports import write_report
 
     scene = load_scene(args.scene)
     say = None
@@ -189,7 +191,10 @@ def _cmd_run(args: argparse.Namespace) -> Outcome:
             sys.stderr.write(f"modalink run: {stage}\n")
             sys.stderr.flush()
 
-    result = run(scene, args.output, progress=say)
+    result = run_analyses(scene, progress=say)
+    if say is not None:
+        say("report")
+    result = write_report(result, args.output)
     lines = [f"{scene.file}: {', '.join(f'{k} {v:.1f} s' for k, v in result.seconds.items())}"]
     if result.modes is not None:
         f = ", ".join(f"{x:.3f}" for x in result.modes.modes.frequencies_hz)
@@ -207,9 +212,9 @@ def _mode_count(text: str) -> int | str:
 def _cmd_compare(args: argparse.Namespace) -> Outcome:
     import dataclasses
 
+    from modalink.analyses.compare import CompareGrid, compare
+    from modalink.assembly import load_scene
     from modalink.reports.compare import write_compare
-    from modalink.scene import load_scene
-    from modalink.validation.compare import CompareGrid, compare
 
     scene = load_scene(args.scene)
     changes: dict[str, Any] = {}
@@ -222,7 +227,7 @@ def _cmd_compare(args: argparse.Namespace) -> Outcome:
     if args.dt_factors is not None:
         changes["dt_factors"] = tuple(args.dt_factors)
     grid = dataclasses.replace(CompareGrid(), **changes)
-    result = compare(scene, grid, progress=_progress("compare"))
+    result = compare(scene, grid=grid, progress=_progress("compare"))
     text = result.to_text()
     if args.output is not None:
         files = write_compare(result, args.output, title=scene.title)
@@ -267,7 +272,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=_positive_int, default=None, help="number of modes")
     p.add_argument(
         "--solver",
-        choices=("subspace", "arpack", "slepc", "dense"),
+        choices=SOLVERS,
         default=None,
         help="eigen-solver backend (default: the scene's, else subspace)",
     )
@@ -280,7 +285,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
 
     p = command("simulate", "transient response by the direct or modal path", _cmd_simulate)
-    p.add_argument("--path", choices=("direct", "modal"), default=None, help="solution path")
+    p.add_argument("--path", choices=PATHS, default=None, help="solution path")
     p.add_argument(
         "--initial", choices=("rest", "static"), default=None,
         help="initial state (default: rest for a structure, static for a mechanism)",
@@ -292,7 +297,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-deg", type=_finite_float, default=None, help="last crank angle")
     p.add_argument("--step-deg", type=_finite_float, default=None, help="angle step")
     p.add_argument("--count", type=_positive_int, default=None, help="number of tracked modes")
-    p.add_argument("--solver", choices=("subspace", "arpack", "slepc", "dense"), default="subspace")
+    p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
     p.add_argument("--cold", action="store_true", help="no warm start from the previous angle")
     p.add_argument("--seed", type=_seed, default=0, help="seed of the random start vectors")
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")

@@ -55,7 +55,6 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from modalink.exceptions import InputError, KinematicsError
@@ -63,10 +62,10 @@ from modalink.kinematics.constraints import ConstraintStructure, body_nodes, bui
 from modalink.kinematics.rotations import orthonormalize, rotation_vector_to_matrix
 from modalink.kinematics.state import KinematicState, MechanismLayout
 from modalink.scene.types import Scene
+from modalink.vocabulary import FloatArray
 
 __all__ = ["MechanismSolver", "NearSingularWarning", "SolverOptions", "kinematics"]
 
-FloatArray = NDArray[np.float64]
 _TURN = 2.0 * math.pi
 
 
@@ -151,7 +150,7 @@ class MechanismSolver:
     Parameters
     ----------
     scene
-        A scene with a ``[mechanism]`` (as returned by :func:`modalink.scene.load_scene`,
+        A scene with a ``[mechanism]`` (as returned by :func:`modalink.load_scene`,
         which has already run :func:`~modalink.kinematics.check_assembly`).
     options
         Tolerances; the defaults suit mechanisms of any size (everything is scaled).

@@ -2,20 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from modalink.analyses.run import RunResult
+from modalink.assembly.configuration import configure
 from modalink.reports.files import staged_folder, write_text
 from modalink.reports.sweep import write_sweep
 from modalink.reports.transient import plot_histories, write_simulation
 from modalink.scene.types import Scene
-
-if TYPE_CHECKING:
-    from modalink.analyses.run import RunResult
 
 __all__ = ["SECTIONS", "write_report"]
 
@@ -267,17 +267,30 @@ def _stability(result: RunResult, files: dict[str, Path]) -> str:
     )
 
 
-def write_report(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Path]:
+def write_report(result: RunResult, out_dir: str | Path) -> RunResult:
     """Write every figure and table of ``result`` and ``report.html`` into ``out_dir``.
 
     The folder is a unit: everything is written into a staging folder beside ``out_dir``,
     which then replaces ``out_dir`` as a whole (:func:`~modalink.reports.files.staged_folder`);
     an interrupted or failed write leaves the previous folder as it was.
+
+    Parameters
+    ----------
+    result
+        From :func:`modalink.analyses.run.run_analyses`.
+    out_dir
+        Output folder (created if missing).
+
+    Returns
+    -------
+    RunResult
+        ``result`` with ``files``: the written files by name (``report`` is the HTML page).
     """
     target = Path(out_dir)
     with staged_folder(target) as staging:
-        written = _write_files(scene, result, staging)
-    return {k: target / p.relative_to(staging) for k, p in written.items()}
+        written = _write_files(result.scene, result, staging)
+    files = {k: target / p.relative_to(staging) for k, p in written.items()}
+    return dataclasses.replace(result, files=files)
 
 
 def _write_files(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Path]:
@@ -286,7 +299,7 @@ def _write_files(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Pa
         from modalink.exceptions import BackendMissingError
         from modalink.reports.export import write_mode_gif, write_modes_vtk
 
-        mesh = scene.at(result.modes.theta).mesh
+        mesh = configure(scene, result.modes.theta).mesh
         files["mode_gif"] = write_mode_gif(result.modes, mesh, 1, out_dir / "mode1.gif")
         try:
             files["modes_vtu"] = write_modes_vtk(result.modes, mesh, out_dir / "modes.vtu")

@@ -1,8 +1,9 @@
 """Frozen data types of a scene: structure, mechanism and requested analyses.
 
-Everything here is plain validated data, built by :func:`modalink.scene.load_scene` (or
-:func:`modalink.scene.parse_scene`) from a TOML file following docs/scene-format.md §1. Nothing here
-assembles or solves; :meth:`Scene.at` hands the scene to :mod:`modalink.assembly`.
+Everything here is plain validated data, built by :func:`modalink.scene.read_scene_text` (or
+:func:`modalink.scene.read_scene`) from a TOML file following docs/scene-format.md §1. Nothing
+here assembles or solves: :func:`modalink.load_scene` returns a
+:class:`~modalink.assembly.CheckedScene`, whose ``at`` builds the elastic model.
 """
 
 from __future__ import annotations
@@ -10,14 +11,24 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from modalink.assembly.configuration import Configuration
-    from modalink.kinematics import KinematicState
+from modalink.vocabulary import (
+    DEFAULT_INTEGRATOR,
+    DEFAULT_MODAL_COUNT,
+    DEFAULT_MODE_COUNT,
+    DEFAULT_SOLVER,
+    PATHS,
+    BeamTheory,
+    IntegratorName,
+    MassType,
+    ModalIntegration,
+    PathName,
+    SolverName,
+)
 
 __all__ = [
     "DOF_NAMES",
@@ -51,8 +62,6 @@ __all__ = [
 
 DofName = Literal["ux", "uy", "uz", "rx", "ry", "rz"]
 DOF_NAMES: tuple[DofName, ...] = ("ux", "uy", "uz", "rx", "ry", "rz")
-BeamTheory = Literal["euler-bernoulli", "timoshenko"]
-MassType = Literal["consistent", "lumped"]
 Vec3 = tuple[float, float, float]
 
 
@@ -298,8 +307,8 @@ class Mechanism:
 class ModesAnalysis:
     """``[analysis.modes]``."""
 
-    count: int = 10
-    solver: Literal["subspace", "arpack", "slepc", "dense"] = "subspace"
+    count: int = DEFAULT_MODE_COUNT
+    solver: SolverName = DEFAULT_SOLVER
     tolerance: float = 1e-10
 
 
@@ -310,16 +319,16 @@ class SweepAnalysis:
     start_deg: float = 0.0
     stop_deg: float = 357.0
     step_deg: float = 3.0
-    count: int = 10
+    count: int = DEFAULT_MODE_COUNT
 
 
 @dataclass(frozen=True, slots=True)
 class ModalOptions:
     """Options of the modal path of a transient."""
 
-    count: int | Literal["all"] = 20
+    count: int | Literal["all"] = DEFAULT_MODAL_COUNT
     static_correction: bool = True
-    integration: Literal["newmark", "exact"] = "newmark"
+    integration: ModalIntegration = "newmark"
 
 
 @dataclass(frozen=True, slots=True)
@@ -337,12 +346,12 @@ class TransientAnalysis:
     dt: float
     duration: float | None = None
     revolutions: float | None = None
-    integrator: Literal["newmark", "hht", "generalized-alpha", "central-difference"] = "newmark"
+    integrator: IntegratorName = DEFAULT_INTEGRATOR
     gamma: float = 0.5
     beta: float = 0.25
     alpha: float = -0.05
     rho_inf: float = 0.8
-    paths: tuple[Literal["direct", "modal"], ...] = ("direct", "modal")
+    paths: tuple[PathName, ...] = PATHS
     modal: ModalOptions = field(default_factory=ModalOptions)
     outputs: tuple[OutputRequest, ...] = ()
 
@@ -364,9 +373,10 @@ class AnalysisRequests:
 class Scene:
     """A validated scene: the structure at θ0, optionally its mechanism, and the analyses.
 
-    Build it with :func:`modalink.scene.load_scene`; never mutate it. :meth:`at` gives the
-    elastic model at a crank angle as a new object. ``title``, ``description`` and ``source``
-    are the scene's own free text (``""`` when absent), quoted by the report.
+    Build it with :func:`modalink.load_scene` (a :class:`~modalink.assembly.CheckedScene`,
+    whose ``at`` gives the elastic model at a crank angle as a new object); never mutate it.
+    ``title``, ``description`` and ``source`` are the scene's own free text (``""`` when
+    absent), quoted by the report.
     """
 
     file: str
@@ -394,27 +404,3 @@ class Scene:
             if e.id == element_id:
                 return e
         raise KeyError(element_id)
-
-    def at(
-        self, theta: float | None = None, *, kinematic_state: KinematicState | None = None
-    ) -> Configuration:
-        """The elastic model at crank angle ``theta`` (rad; default θ0 or the fixed structure).
-
-        Parameters
-        ----------
-        theta
-            Crank angle in radians. ``None`` means the scene's own coordinates (θ0). A scene
-            without ``[mechanism]`` accepts only ``None``.
-        kinematic_state
-            The rigid-body kinematics at ``theta`` if already solved (e.g. by a
-            :class:`~modalink.kinematics.MechanismSolver` sweep, which keeps the assembly
-            branch by continuation); solved here otherwise.
-
-        Returns
-        -------
-        Configuration
-            A new frozen object; the scene is not changed.
-        """
-        from modalink.assembly.configuration import configure
-
-        return configure(self, theta, kinematic_state)

@@ -42,6 +42,14 @@ from modalink.analyses.transient import SimulationResult, simulate
 from modalink.exceptions import InputError
 from modalink.scene.types import Scene, TransientAnalysis
 from modalink.solvers.threads import blas_threads
+from modalink.vocabulary import (
+    INTEGRATORS,
+    MODAL_INTEGRATIONS,
+    IntegratorName,
+    ModalIntegration,
+    PathName,
+    json_float,
+)
 
 __all__ = [
     "CompareGrid",
@@ -56,7 +64,7 @@ __all__ = [
 
 Count = int | Literal["all"]
 Progress = Callable[[int, int], None]
-DirectIntegrator = Literal["newmark", "hht", "generalized-alpha", "central-difference"]
+DirectIntegrator = IntegratorName
 
 #: Direct integrators of the moving-mechanism stepper (:mod:`modalink.solvers.time.varying`).
 _MOVING_INTEGRATORS: tuple[DirectIntegrator, ...] = ("newmark", "hht", "generalized-alpha")
@@ -100,15 +108,10 @@ class CompareGrid:
 
     modal_counts: tuple[Count, ...] = (5, 10, 20, "all")
     static_correction: tuple[bool, ...] = (True, False)
-    modal_integrations: tuple[Literal["newmark", "exact"], ...] = ("newmark", "exact")
+    modal_integrations: tuple[ModalIntegration, ...] = MODAL_INTEGRATIONS
     modal_dt_factors: tuple[float, ...] = (1.0,)
     dt_factors: tuple[float, ...] = (1.0, 0.5, 2.0)
-    integrators: tuple[DirectIntegrator, ...] = (
-        "newmark",
-        "hht",
-        "generalized-alpha",
-        "central-difference",
-    )
+    integrators: tuple[DirectIntegrator, ...] = INTEGRATORS
     duration: float | None = None
     revolutions: float | None = 0.25
     reference_factor: int = 8
@@ -173,7 +176,7 @@ class CompareRun:
         Why the run could not be made (e.g. above the stability limit), else ``None``.
     """
 
-    path: Literal["direct", "modal"]
+    path: PathName
     integrator: str
     dt: float
     dt_factor: float
@@ -222,10 +225,10 @@ class CompareRun:
             family=self.family,
             dt=self.dt,
             dt_factor=self.dt_factor,
-            seconds=_num(self.seconds),
-            max_abs_error=_num(self.max_abs_error),
-            rms_error=_num(self.rms_error),
-            max_rel_error=_num(self.max_rel_error),
+            seconds=json_float(self.seconds),
+            max_abs_error=json_float(self.max_abs_error),
+            rms_error=json_float(self.rms_error),
+            max_rel_error=json_float(self.max_rel_error),
             per_dof={k: v.to_json() for k, v in self.per_dof.items()},
         )
         if self.vs_direct_same_dt is not None:
@@ -432,10 +435,6 @@ class Comparison:
         return "\n".join(lines)
 
 
-def _num(x: float) -> float | None:
-    return x if math.isfinite(x) else None
-
-
 # ----------------------------------------------------------------------------- errors
 
 
@@ -505,16 +504,14 @@ def _span(scene: Scene, base: TransientAnalysis, grid: CompareGrid) -> Transient
     return base
 
 
-def _timed(
-    scene: Scene, path: Literal["direct", "modal"], req: TransientAnalysis
-) -> tuple[SimulationResult, float]:
+def _timed(scene: Scene, path: PathName, req: TransientAnalysis) -> tuple[SimulationResult, float]:
     t0 = time.perf_counter()
     res = simulate(scene, path, request=req)
     return res, time.perf_counter() - t0
 
 
 def compare(
-    scene: Scene, grid: CompareGrid | None = None, progress: Progress | None = None
+    scene: Scene, *, grid: CompareGrid | None = None, progress: Progress | None = None
 ) -> Comparison:
     """Run the grid of modal and direct transients and measure them against the reference.
 
@@ -547,7 +544,7 @@ def compare(
     notes: list[str] = []
 
     integrators: list[DirectIntegrator] = list(g.integrators)
-    integrations: list[Literal["newmark", "exact"]] = list(g.modal_integrations)
+    integrations: list[ModalIntegration] = list(g.modal_integrations)
     if moving:
         skipped = [i for i in integrators if i not in _MOVING_INTEGRATORS]
         if skipped:
@@ -566,7 +563,7 @@ def compare(
             )
         integrations = [i for i in integrations if i == "newmark"]
     direct_plan = [(i, f) for i in integrators for f in g.dt_factors]
-    modal_plan: list[tuple[Count, bool, Literal["newmark", "exact"], float]] = []
+    modal_plan: list[tuple[Count, bool, ModalIntegration, float]] = []
     for integ in integrations:
         for f in g.modal_dt_factors:
             for k in g.modal_counts:
@@ -665,7 +662,7 @@ def compare(
 
 def _run(
     scene: Scene,
-    path: Literal["direct", "modal"],
+    path: PathName,
     req: TransientAnalysis,
     factor: float,
     ref: SimulationResult,
