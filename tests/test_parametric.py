@@ -21,12 +21,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from modalink.analyses.transient import simulate
 from modalink.assembly.parametric import parametric_model
 from modalink.elements import beam
 from modalink.kinematics import MechanismSolver
 from modalink.kinematics.solver import SolverOptions
 from modalink.scene import load_scene, parse_scene
-from modalink.scene.types import Damping, Scene
+from modalink.scene.types import Damping, OutputRequest, Scene, TransientAnalysis
 
 ROOT = Path(__file__).resolve().parents[1]
 KIN = ROOT / "tests" / "scenes" / "kinematics"
@@ -159,3 +160,79 @@ def test_uncovered_mechanism_falls_back_with_a_reason() -> None:
     ref = config.matrices(check=False)
     assert _rel(fast.K, ref.K) == 0.0
     assert _rel(fast.R, config.load_vector(ref)) == 0.0
+
+
+# ----------------------------------------------------------------------------- KED stepper
+
+
+def _paper_transient(**changes: object) -> tuple[Scene, TransientAnalysis]:
+    scene = load_scene(ROOT / "examples" / "paper_linkage.toml")
+    req = scene.analysis.transient
+    assert req is not None
+    return scene, dataclasses.replace(req, **changes)  # type: ignore[arg-type]
+
+
+def _same_history(scene: Scene, req: TransientAnalysis) -> float:
+    """Largest difference, parametric vs per-step assembly, over the peak of each series.
+
+    Both solve the same discrete equations; the parametrised matrices equal the assembled
+    ones to ~3e-13 (the kinematic closure, module docstring) and K̂ is factored by Cholesky
+    instead of SuperLU, so the histories agree to round-off amplified by the conditioning of
+    K̂ (~1e7 here): measured 1e-10 of the peak; the acceptance bound is 1e-9.
+    """
+    new = simulate(scene, "direct", request=req)
+    old = simulate(scene, "direct", request=req, assembly="per-step")
+    assert new.series.keys() == old.series.keys()
+    return max(
+        float(np.max(np.abs(new.series[k] - old.series[k])) / np.max(np.abs(old.series[k])))
+        for k in old.series
+    )
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "hht"])
+def test_direct_ked_path_equals_per_step_assembly_half_revolution(integrator: str) -> None:
+    scene, req = _paper_transient(revolutions=0.5, integrator=integrator)
+    assert _same_history(scene, req) < 1e-9
+
+
+@pytest.mark.slow
+def test_direct_ked_path_equals_per_step_assembly_five_revolutions() -> None:
+    """The issue's acceptance: the paper scene's 5 revolutions (600 steps), every step."""
+    scene, req = _paper_transient()
+    assert req.revolutions == 5
+    assert _same_history(scene, req) < 1e-9
+
+
+def test_direct_ked_path_with_rayleigh_damping_and_nodal_load() -> None:
+    """The four-bar with damping, a point mass and a harmonic load: C and R(t) per step too."""
+    scene = _fourbar_loaded()
+    req = TransientAnalysis(
+        dt=2e-3,
+        duration=0.2,
+        integrator="hht",
+        alpha=-0.1,
+        outputs=(OutputRequest(node=4, dofs=("ux", "uz")),),
+    )
+    assert _same_history(scene, req) < 1e-9
+
+
+# ----------------------------------------------------------------------------- kinematics
+
+
+def test_kinematics_step_by_step_from_the_previous_state_is_unchanged() -> None:
+    """Continuing from this solver's own state skips re-converging it; nothing else changes.
+
+    Reference: the same steps continued from copies of the previous states (not known to the
+    solver, so each is converged again first, as before). Bound 1e-12 of each field's
+    largest value (the issue's); measured: identical.
+    """
+    scene = load_scene(ROOT / "examples" / "paper_linkage.toml")
+    kin = MechanismSolver(scene)
+    dt = math.radians(3.0) / 100.0
+    fast = old = None
+    for step in range(1, 61):
+        fast = kin.at_time(step * dt, fast)
+        old = kin.at_time(step * dt, None if old is None else dataclasses.replace(old))
+        for name in ("positions", "velocities", "accelerations"):
+            a, b = getattr(fast, name), getattr(old, name)
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))

@@ -28,6 +28,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from modalink.assembly.configuration import Configuration, SystemMatrices
+from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import InputError
 from modalink.scene.types import OutputRequest, Scene, TransientAnalysis
 from modalink.solvers.eigen import solve_modes
@@ -45,6 +46,7 @@ from modalink.solvers.time import (
 )
 from modalink.solvers.time.newmark import NewmarkFamily
 from modalink.solvers.time.varying import (
+    DENSE_MAX_DOFS,
     ModalBasis,
     StepMatrices,
     direct_varying,
@@ -253,6 +255,8 @@ def simulate(
     path: Path | None = None,
     request: TransientAnalysis | None = None,
     initial: Literal["rest", "static"] | None = None,
+    *,
+    assembly: Literal["parametric", "per-step"] = "parametric",
 ) -> SimulationResult:
     """Integrate the scene's transient by the direct or the modal path.
 
@@ -267,6 +271,11 @@ def simulate(
     initial
         ``"rest"`` or ``"static"`` (default: rest for a fixed structure, static equilibrium
         under the θ0 load for a mechanism).
+    assembly
+        How a mechanism's model is built at each step: ``"parametric"`` (default: the
+        :mod:`~modalink.assembly.parametric` model, K̂ by dense Cholesky for small models) or
+        ``"per-step"`` (``scene.at(θ).matrices()`` and SuperLU at every step, as before; the
+        reference of the tests).
 
     Returns
     -------
@@ -293,7 +302,7 @@ def simulate(
             integrator = "exact" if exact else req.integrator
         else:
             hist_t, hist_u, seconds, modes_used, params, timings = _moving(
-                scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind
+                scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind, assembly
             )
             integrator = req.integrator  # both paths of a mechanism use the chosen method
     series = {}
@@ -383,6 +392,7 @@ def _moving(
     S: sp.csr_matrix,
     n_steps: int,
     start_kind: str,
+    assembly: Literal["parametric", "per-step"] = "parametric",
 ) -> tuple[Any, Any, float, int, dict[str, Any], dict[str, float]]:
     from modalink.kinematics import MechanismSolver
 
@@ -400,19 +410,34 @@ def _moving(
     finite = mats0.n - mats0.massless_dofs
     count = _modal_count(req, finite, scene.file) if path == "modal" else finite
     kin_seconds = [0.0]
+    model = parametric_model(scene) if assembly == "parametric" else None
+    dense = path == "direct" and mats0.n <= DENSE_MAX_DOFS
 
     def system_at(t: float) -> StepMatrices:
         t0 = time.perf_counter()
         state = kin.at_time(t, previous[-1])
         previous[-1] = state
         kin_seconds[0] += time.perf_counter() - t0
-        config = scene.at(state.theta, kinematic_state=state)
-        mats = config.matrices(check=False)
-        C = damping.matrix(mats.K, mats.M)
+        if model is None:
+            config = scene.at(state.theta, kinematic_state=state)
+            mats = config.matrices(check=False)
+            C = damping.matrix(mats.K, mats.M)
+            if damping.kind == "modal" and path == "direct":
+                phi, w = _modes(mats.K, mats.M, finite, None)
+                C = modal_damping_matrix(mats.M, phi, w, damping.xi)
+            return StepMatrices(K=mats.K, M=mats.M, C=C, R=config.load_vector(mats, t))
+        pm = model.at(state, t)
         if damping.kind == "modal" and path == "direct":
-            phi, w = _modes(mats.K, mats.M, finite, None)
-            C = modal_damping_matrix(mats.M, phi, w, damping.xi)
-        return StepMatrices(K=mats.K, M=mats.M, C=C, R=config.load_vector(mats, t))
+            K, M = pm.K, pm.M
+            phi, w = _modes(K, M, finite, None)
+            return StepMatrices(K=K, M=M, C=modal_damping_matrix(M, phi, w, damping.xi), R=pm.R)
+        cd = damping.alpha * pm.m_data + damping.beta * pm.k_data
+        pat = pm.pattern
+        if dense:
+            C_d = pat.dense(cd) if damping.kind == "rayleigh" else None
+            return StepMatrices(K=pat.dense(pm.k_data), M=pat.dense(pm.m_data), C=C_d, R=pm.R)
+        C_s = pat.csr(cd) if damping.kind == "rayleigh" else None
+        return StepMatrices(K=pm.K, M=pm.M, C=C_s, R=pm.R)
 
     R0 = config0.load_vector(mats0, 0.0)
     u0 = _initial_state(mats0.K, R0, start_kind)
@@ -424,6 +449,7 @@ def _moving(
         hist = direct_varying(
             system_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
             alpha_m=alpha_m, alpha_f=alpha_f, r0=R0,
+            dense_below=DENSE_MAX_DOFS if model is not None else 0,
         )  # fmt: skip
         modes_used = 0
     else:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import warnings
+import weakref
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
@@ -142,8 +143,11 @@ class MechanismSolver:
 
     Notes
     -----
-    The solver holds no state that changes: :meth:`solve` and :meth:`sweep` return new
-    :class:`~modalink.kinematics.KinematicState` objects and never modify the solver.
+    The solver holds no state that changes its results: :meth:`solve` and :meth:`sweep`
+    return new :class:`~modalink.kinematics.KinematicState` objects. It remembers (weakly) the
+    converged position behind each state it returned, so that continuing from one of them
+    (``previous=``, e.g. :meth:`at_time` step by step) starts at once from that position
+    instead of converging it again; the result is the same.
     """
 
     def __init__(self, scene: Scene, options: SolverOptions | None = None) -> None:
@@ -168,6 +172,9 @@ class MechanismSolver:
                 start.sigma_min,
             )
         self._start = start
+        self._points: weakref.WeakKeyDictionary[KinematicState, _Point] = (
+            weakref.WeakKeyDictionary()
+        )
 
     # ------------------------------------------------------------------ public API
 
@@ -283,6 +290,9 @@ class MechanismSolver:
     # ------------------------------------------------------------------ internals
 
     def _from_state(self, state: KinematicState) -> _Point:
+        known = self._points.get(state)
+        if known is not None:
+            return known  # this solver's own converged position: nothing to redo
         lay = state.layout
         if lay is not self.layout and (
             lay.body_names != self.layout.body_names or lay.node_ids != self.layout.node_ids
@@ -324,7 +334,7 @@ class MechanismSolver:
         nb = self.constraints.n_bodies
         qd = (point.t1 * th_dot).reshape(nb, 6)
         qdd = (point.t2 * th_dot**2 + point.t1 * th_ddot).reshape(nb, 6)
-        return KinematicState.from_bodies(
+        state = KinematicState.from_bodies(
             theta=point.theta,
             omega=th_dot,
             epsilon=th_ddot,
@@ -338,6 +348,8 @@ class MechanismSolver:
             sigma_min=point.sigma_min,
             condition=point.condition,
         )
+        self._points[state] = point
+        return state
 
     def _newton(self, p: FloatArray, R: FloatArray, theta: float) -> _Point | _Failure:
         cs, o = self.constraints, self.options

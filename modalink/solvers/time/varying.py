@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
@@ -48,6 +49,7 @@ from modalink.exceptions import InputError, NumericalError
 from modalink.solvers.time.newmark import NewmarkConstants
 
 __all__ = [
+    "DENSE_MAX_DOFS",
     "ModalBasis",
     "StepMatrices",
     "VaryingHistory",
@@ -57,14 +59,24 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
+#: Up to this many DOFs the direct path factors K̂ with a dense Cholesky (LAPACK ``potrf``),
+#: above it with SuperLU. Measured with one BLAS thread (``benchmarks/ked.py``): the dense
+#: factor + solve costs 0.1 ms at 145 DOFs and ~25 ms at 1500, where SuperLU of the beam
+#: models' banded K̂ is about as fast; above that the sparse factor wins.
+DENSE_MAX_DOFS = 1500
+
 
 @dataclass(frozen=True)
 class StepMatrices:
-    """The equations at one time: K, M, C (``None`` = no damping) and the load R."""
+    """The equations at one time: K, M, C (``None`` = no damping) and the load R.
 
-    K: sp.csr_matrix
-    M: sp.csr_matrix
-    C: sp.csr_matrix | None
+    K, M and C are sparse (CSR) or, for small models, dense ``(n, n)`` arrays: the stepper
+    only adds them and multiplies vectors by them.
+    """
+
+    K: sp.csr_matrix | FloatArray
+    M: sp.csr_matrix | FloatArray
+    C: sp.csr_matrix | FloatArray | None
     R: FloatArray
 
 
@@ -216,6 +228,25 @@ def _modal_old_forces(
     return np.asarray(m.M @ (phi @ inner) - sc.alpha_f * m.R)
 
 
+def _factor(k_hat: Any, dense_below: int) -> Callable[[FloatArray], FloatArray]:
+    """A solver of ``K̂ x = b``: dense Cholesky up to ``dense_below`` DOFs, else SuperLU.
+
+    A K̂ that is not positive definite (it is, for a positive definite K or M and the accepted
+    parameters) falls back to the sparse LU.
+    """
+    n = k_hat.shape[0]
+    if n <= dense_below:
+        dense = k_hat if isinstance(k_hat, np.ndarray) else k_hat.toarray()
+        try:
+            factor = sla.cho_factor(dense, lower=False, overwrite_a=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            pass
+        else:
+            return lambda b: np.asarray(sla.cho_solve(factor, b, check_finite=False))
+    lu = spla.splu(sp.csc_matrix(k_hat), permc_spec="MMD_AT_PLUS_A")
+    return lambda b: np.asarray(lu.solve(b))
+
+
 def _finite(u: FloatArray, t: float) -> None:
     if not np.all(np.isfinite(u)):
         raise NumericalError(f"the response became non-finite at t = {t:.6g} s")
@@ -234,6 +265,7 @@ def direct_varying(
     alpha_m: float = 0.0,
     alpha_f: float = 0.0,
     r0: FloatArray | None = None,
+    dense_below: int = DENSE_MAX_DOFS,
 ) -> VaryingHistory:
     """Direct generalized-alpha over time-varying matrices (K̂ refactored every step).
 
@@ -261,6 +293,9 @@ def direct_varying(
         (0 and 0: Newmark; HHT: ``0, -alpha``); ``alpha_m <= alpha_f <= 1/2``.
     r0
         Load at ``t = 0``, used when ``alpha_f != 0`` (default: ``system_at(0.0).R``).
+    dense_below
+        Models up to this many DOFs factor K̂ with a dense Cholesky (default
+        :data:`DENSE_MAX_DOFS`; 0: always SuperLU).
 
     Returns
     -------
@@ -294,9 +329,9 @@ def direct_varying(
             k_hat = k_hat + sc.wc * m.C
             wc = c.a1 * u + c.a4 * v + c.a5 * a
             r_hat = r_hat + (m.C @ wc if g_old is None else (1.0 - af) * (m.C @ wc))
-        lu = spla.splu(sp.csc_matrix(k_hat), permc_spec="MMD_AT_PLUS_A")
+        solve = _factor(k_hat, dense_below)
         t2 = time.perf_counter()
-        u_new = lu.solve(r_hat)
+        u_new = solve(r_hat)
         a_new = c.a0 * (u_new - u) - c.a2 * v - c.a3 * a
         v = v + c.a6 * a + c.a7 * a_new
         u, a = u_new, a_new
