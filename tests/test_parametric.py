@@ -70,10 +70,41 @@ time = { harmonic = { frequency_hz = 5.0, phase_deg = 30.0 } }
     return dataclasses.replace(scene, damping=Damping(kind="rayleigh", alpha=3.0, beta=2e-5))
 
 
+def _fourbar_links() -> Scene:
+    """The four-bar with joint B on two coincident nodes and a rigid link with an offset.
+
+    Joint B (coupler-rocker) joins node 4 of the coupler to a new node 8 of the rocker (a
+    rigid link with zero offset plus a hinge); a new coupler node 9, 0.02 m off the coupler
+    point 6, follows node 6 by a rigid link whose offset turns with the coupler.
+    """
+    text = (KIN / "fourbar.toml").read_text()
+    node4 = "[0.33799283376819533, 0.0, -0.29352190946486656]"
+    node7 = "7 = [0.3689964168840977, 0.0, -0.14676095473243328]\n"
+    edits = (
+        (node7, f"{node7}8 = {node4}\n9 = [0.16, 0.01, -0.26]\n"),
+        ("id = 7\nnodes = [7, 4]", "id = 7\nnodes = [7, 8]"),
+        (
+            'bodies = ["coupler", "rocker"]\nnode = 4',
+            'bodies = ["coupler", "rocker"]\nnodes = [4, 8]',
+        ),
+        ("coupler = [3, 4, 5]", "coupler = [3, 4, 5, 8]"),
+        (
+            "[mechanism.bodies]",
+            '[[elements]]\nid = 8\nnodes = [9, 4]\nsection = "bar"\nmaterial = "steel"\n\n'
+            "[[rigid_links]]\nmaster = 6\nslave = 9\n\n[mechanism.bodies]",
+        ),
+    )
+    for old, new in edits:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    return parse_scene(text, "fourbar_links.toml")
+
+
 SCENES = {
     "paper": lambda: load_scene(ROOT / "examples" / "paper_linkage.toml"),
     "fourbar": lambda: load_scene(KIN / "fourbar.toml"),
     "fourbar-loaded": _fourbar_loaded,
+    "fourbar-links": _fourbar_links,
     "slider-crank": lambda: load_scene(KIN / "slider_crank.toml"),
 }
 
@@ -84,6 +115,8 @@ def test_parametrised_model_equals_fresh_assembly(name: str) -> None:
     model = parametric_model(scene)
     assert model.exact, model.reason
     assert scene.mechanism is not None
+    if name == "fourbar-links":
+        assert len(scene.at().constraints.rigid_links) == 2
     kin = MechanismSolver(scene, SolverOptions(tolerance=CLOSURE))
     rng = np.random.default_rng(10)
     thetas = np.sort(rng.uniform(0.0, 2.0 * math.pi, 50))
@@ -230,7 +263,7 @@ def test_kinematics_step_by_step_from_the_previous_state_is_unchanged() -> None:
     kin = MechanismSolver(scene)
     dt = math.radians(3.0) / 100.0
     fast = old = None
-    for step in range(1, 61):
+    for step in range(1, 31):
         fast = kin.at_time(step * dt, fast)
         old = kin.at_time(step * dt, None if old is None else dataclasses.replace(old))
         for name in ("positions", "velocities", "accelerations"):

@@ -35,6 +35,7 @@ that and that the form without them is wrong for a 3-D beam).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -42,6 +43,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from modalink.assembly.assemble import element_matrices
 from modalink.assembly.configuration import _joint_constraints, configure
@@ -64,6 +66,15 @@ _AFFINE_TOL = 1e-12
 #: relative mismatch of K, M and R against a fresh assembly at θ0 beyond which the model falls
 #: back (the self-check; the parametrised values differ from assembly by round-off only)
 _SELF_CHECK_TOL = 1e-10
+#: element entries from which the per-body products ``(16 E_b, 9) @ (9, 9)`` run on one BLAS
+#: thread: their inner dimension is 9, and two OpenBLAS threads made them 20x slower on a
+#: busy 2-core machine (measured: 23 ms against 1 ms for 8288 rows); smaller models run on
+#: one thread anyway (``simulate`` limits BLAS below ``SMALL_MODEL_DOFS``)
+_ONE_THREAD_ENTRIES = 100_000
+
+
+def _one_blas_thread(limit: bool) -> contextlib.AbstractContextManager[Any]:
+    return threadpool_limits(limits=1, user_api="blas") if limit else contextlib.nullcontext()
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,27 +212,24 @@ class ParametricModel:
         rot = np.empty((nb + 1, 3, 3))
         rot[:nb] = state.rotations
         rot[nb] = np.eye(3)
-        # element blocks: R ⊗ R per body, then every 3x3 sub-block R k R^T as one matmul
-        kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(nb + 1, 9, 9)[d["elem_body"]]
-        n_el = d["n_el"]
-        blocks = np.matmul(d["km0"], kron)  # (E, 32, 9): K then M sub-blocks
-        vals = np.empty((d["n_src"], 2))
-        vals[: 144 * n_el, 0] = blocks[:, :16].reshape(-1)[d["blk_order"]]
-        vals[: 144 * n_el, 1] = blocks[:, 16:].reshape(-1)[d["blk_order"]]
-        vals[144 * n_el :, 0] = 0.0
-        vals[144 * n_el :, 1] = d["pm_vals"]
+        # R ⊗ R per body; every 3x3 sub-block R k R^T of a body's elements is one product
+        kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(nb + 1, 9, 9)
+        with _one_blas_thread(d["n_blk"] >= _ONE_THREAD_ENTRIES):
+            k_parts = [k0 if b == nb else k0 @ kron[b] for b, k0 in d["k_groups"]]
+            m_parts = [m0 if b == nb else m0 @ kron[b] for b, m0 in d["m_groups"]]
+        k_vals = np.concatenate([x.reshape(-1) for x in k_parts] + [d["pm_zeros"]])
+        m_vals = np.concatenate([x.reshape(-1) for x in m_parts] + [d["pm_vals"]])
         t_data = self._t_data(state, rot)
-        both = d["p_const"] @ vals
+        # the symmetrised sums (K + Kᵀ)/2 of the constant-weight triples, then the others
+        kd = d["p_const"] @ k_vals
+        md = d["p_const"] @ m_vals
         var = d["var"]
         if var is not None:
             src, t1, t2, out = var
-            w = t_data[t1] * t_data[t2]
-            nnz = both.shape[0]
-            both[:, 0] += np.bincount(out, w * vals[src, 0], minlength=nnz)
-            both[:, 1] += np.bincount(out, w * vals[src, 1], minlength=nnz)
-        both = 0.5 * (both + both[d["perm"]])
-        kd = np.ascontiguousarray(both[:, 0])
-        md = np.ascontiguousarray(both[:, 1])
+            w = 0.5 * t_data[t1] * t_data[t2]
+            nnz = kd.shape[0]
+            kd += np.bincount(out, w * k_vals[src], minlength=nnz)
+            md += np.bincount(out, w * m_vals[src], minlength=nnz)
         damping = self.scene.damping
         cd: FloatArray | None
         if damping.kind == "none":
@@ -230,7 +238,7 @@ class ParametricModel:
             cd = damping.alpha * md + damping.beta * kd
         else:
             cd = None
-        R = self._load(state, t, vals[: 144 * n_el, 1], t_data)
+        R = self._load(state, t, m_vals, t_data)
         return ParametricMatrices(pattern=d["pattern"], k_data=kd, m_data=md, c_data=cd, R=R)
 
     def _t_data(self, state: KinematicState, rot: FloatArray) -> FloatArray:
@@ -259,7 +267,8 @@ class ParametricModel:
         alpha[: d["n_bodies"]] = state.angular_accelerations
         field[d["rot_dofs"]] = -alpha[d["elem_body"]][:, None, :]
         node_field[:, :3] += d["gravity"]
-        raw = np.bincount(d["rows_e"], m_vals * field[d["cols_e"]], minlength=n_raw)
+        n_blk = d["n_blk"]
+        raw = np.bincount(d["rows_e"], m_vals[:n_blk] * field[d["cols_e"]], minlength=n_raw)
         raw += d["pm_diag"] * field
         for node, force, moment, fn in d["loads"]:
             f = float(fn(t))
@@ -441,14 +450,23 @@ def parametric_model(scene: Scene) -> ParametricModel:
     def blocks(x: FloatArray) -> FloatArray:
         return x.reshape(n_el, 4, 3, 4, 3).transpose(0, 1, 3, 2, 4).reshape(n_el, 16, 9)
 
-    # position of the 12x12 row-major entry (i, j) in the (E, 16, 9) block layout
-    ii, jj = np.meshgrid(np.arange(12), np.arange(12), indexing="ij")
-    local = ((ii // 3) * 4 + jj // 3) * 9 + (ii % 3) * 3 + (jj % 3)
-    blk_order = (np.arange(n_el)[:, None, None] * 144 + local[None]).reshape(-1)
     body_of = mech.body_of_element()
     elem_body = np.array(
         [index.get(body_of.get(int(p), "ground"), nb) for p in mesh.parent], dtype=np.int64
     )
+    # online layout of the element entries: elements grouped by body, each element as its
+    # 16 sub-blocks (I, J) of 9 entries (a, b); blk_pos: raw entry e*144 + 12 i + j -> layout
+    el_order = np.argsort(elem_body, kind="stable")
+    rank = np.empty(n_el, dtype=np.int64)
+    rank[el_order] = np.arange(n_el)
+    ii, jj = np.meshgrid(np.arange(12), np.arange(12), indexing="ij")
+    local = ((ii // 3) * 4 + jj // 3) * 9 + (ii % 3) * 3 + (jj % 3)
+    blk_pos = (rank[:, None, None] * 144 + local[None]).reshape(-1)
+    bodies_sorted = elem_body[el_order]
+    groups = [(int(b), el_order[bodies_sorted == b]) for b in np.unique(bodies_sorted)]
+    k_blocks, m_blocks = blocks(k_el), blocks(m_el)
+    k_groups = [(b, k_blocks[els].reshape(-1, 9)) for b, els in groups]
+    m_groups = [(b, m_blocks[els].reshape(-1, 9)) for b, els in groups]
 
     # raw entries: element blocks (12 x 12 each), then the point masses' diagonal
     edofs = tr0.element_dofs
@@ -478,10 +496,28 @@ def parametric_model(scene: Scene) -> ParametricModel:
     varying = moving_t[t1] | moving_t[t2]
     fixed = ~varying
     n_src = rows.size
-    p_const = sp.csr_matrix(
+    n_blk = 144 * n_el
+    # sources in the online layout (element entries by blk_pos, the point masses after them)
+    src = np.where(src < n_blk, blk_pos[np.minimum(src, n_blk - 1)], src)
+    p_raw = sp.csr_matrix(
         (t0[t1[fixed]] * t0[t2[fixed]], (out[fixed], src[fixed])), shape=(keys.size, n_src)
     )
-    var = (src[varying], t1[varying], t2[varying], out[varying]) if varying.any() else None
+    # (P + P[perm]) / 2: the symmetrised K = (K + Kᵀ)/2 of the assembly, in one matrix
+    p_const = (0.5 * (p_raw + p_raw[perm])).tocsr()
+    p_const.sort_indices()
+    var = None
+    if varying.any():
+        v_out = out[varying]
+        var = (
+            np.tile(src[varying], 2),
+            np.tile(t1[varying], 2),
+            np.tile(t2[varying], 2),
+            np.concatenate([v_out, perm[v_out]]),
+        )
+    rows_layout = np.empty(n_blk, dtype=np.int64)
+    cols_layout = np.empty(n_blk, dtype=np.int64)
+    rows_layout[blk_pos] = rows_e
+    cols_layout[blk_pos] = cols_e
 
     t_coo = pattern.tocoo()
     loads = [
@@ -491,16 +527,15 @@ def parametric_model(scene: Scene) -> ParametricModel:
     data: dict[str, Any] = {
         "n_bodies": nb,
         "names": names,
-        "n_el": n_el,
-        "n_src": n_src,
-        "km0": np.concatenate([blocks(k_el), blocks(m_el)], axis=1),
-        "blk_order": blk_order,
+        "n_blk": n_blk,
+        "k_groups": k_groups,
+        "m_groups": m_groups,
         "elem_body": elem_body,
         "pm_vals": pm_diag[pm_dofs],
+        "pm_zeros": np.zeros(pm_dofs.size),
         "pm_diag": pm_diag,
         "p_const": p_const,
         "var": var,
-        "perm": perm,
         "pattern": _pattern(q_cols, indptr, n),
         "hinge_frame": frame,
         "hinge_axis0": axis0,
@@ -512,8 +547,8 @@ def parametric_model(scene: Scene) -> ParametricModel:
         "t_cols": t_coo.col.astype(np.int64),
         "mesh": mesh,
         "n_raw": n_raw,
-        "rows_e": rows_e,
-        "cols_e": cols_e,
+        "rows_e": rows_layout,
+        "cols_e": cols_layout,
         "rot_dofs": edofs[:, [3, 4, 5, 9, 10, 11]].reshape(-1, 2, 3),
         "gravity": np.asarray(scene.model.gravity, dtype=float),
         "loads": loads,

@@ -60,10 +60,11 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: Up to this many DOFs the direct path factors K̂ with a dense Cholesky (LAPACK ``potrf``),
-#: above it with SuperLU. Measured with one BLAS thread (``benchmarks/ked.py``): the dense
-#: factor + solve costs 0.1 ms at 145 DOFs and ~25 ms at 1500, where SuperLU of the beam
-#: models' banded K̂ is about as fast; above that the sparse factor wins.
-DENSE_MAX_DOFS = 1500
+#: above it with SuperLU. Measured (``benchmarks/ked.py --scan``, one BLAS thread, K̂ of the
+#: paper linkage refined): factor + solve 0.12 against 0.34 ms at 145 DOFs, 0.24 against
+#: 0.49 ms at 205, 1.6 against 0.63 ms at 301, 20 against 1.7 ms at 1000: the beam models'
+#: K̂ is banded, so SuperLU wins early.
+DENSE_MAX_DOFS = 250
 
 
 @dataclass(frozen=True)
