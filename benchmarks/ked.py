@@ -57,7 +57,7 @@ from modalink.kinematics import KinematicState, MechanismSolver
 from modalink.scene.types import Scene
 from modalink.solvers.threads import small_model_threads
 from modalink.solvers.time.newmark import NewmarkConstants
-from modalink.solvers.time.varying import DENSE_MAX_DOFS, _factor
+from modalink.solvers.time.varying import DENSE_MAX_DOFS, StepMatrices, _effective, _factor
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402
@@ -116,7 +116,10 @@ def march(scene: Scene, steps: int, variant: str) -> dict[str, float]:
             K, M = conv(pm.k_data), conv(pm.m_data)
             C = conv(cd) if damping.kind == "rayleigh" else None
         t2 = clock()
-        k_hat = K + c.a0 * M + (0.0 if C is None else c.a1 * C)
+        if variant == "before":
+            k_hat = K + c.a0 * M + (0.0 if C is None else c.a1 * C)
+        else:  # as direct_varying: one sum of the data on the shared pattern
+            k_hat = _effective(StepMatrices(K=K, M=M, C=C, R=R), 1.0, c.a0, c.a1)
         if variant == "before":
             lu = spla.splu(sp.csc_matrix(k_hat), permc_spec="MMD_AT_PLUS_A")
             solve: Callable[[np.ndarray], np.ndarray] = lu.solve

@@ -229,6 +229,31 @@ def _modal_old_forces(
     return np.asarray(m.M @ (phi @ inner) - sc.alpha_f * m.R)
 
 
+def _same_pattern(a: Any, b: Any) -> bool:
+    """Both CSR with the same sorted pattern (the parametric model's K, M and C)."""
+    if not (sp.isspmatrix_csr(a) and sp.isspmatrix_csr(b)) or a.shape != b.shape:
+        return False
+    if not (a.has_sorted_indices and b.has_sorted_indices and a.nnz == b.nnz):
+        return False
+    return all(
+        x is y or np.array_equal(x, y) for x, y in ((a.indptr, b.indptr), (a.indices, b.indices))
+    )
+
+
+def _effective(m: StepMatrices, wk: float, wm: float, wc: float) -> Any:
+    """``K̂ = wk K + wm M + wc C``; one sum of the data when the three share a CSR pattern."""
+    K: Any = m.K
+    M: Any = m.M
+    C: Any = m.C
+    if _same_pattern(K, M) and (C is None or _same_pattern(K, C)):
+        data = wk * K.data + wm * M.data
+        if C is not None:
+            data += wc * C.data
+        return sp.csr_matrix((data, K.indices, K.indptr), shape=K.shape)
+    k_hat = wk * K + wm * M
+    return k_hat if C is None else k_hat + wc * C
+
+
 def _factor(k_hat: Any, dense_below: int) -> Callable[[FloatArray], FloatArray]:
     """A solver of ``K̂ x = b``: dense Cholesky up to ``dense_below`` DOFs, else SuperLU.
 
@@ -320,14 +345,13 @@ def direct_varying(
         t0 = time.perf_counter()
         m = system_at(t)
         t1 = time.perf_counter()
-        k_hat = (sc.wk * m.K if af else m.K) + sc.wm * m.M
+        k_hat = _effective(m, sc.wk if af else 1.0, sc.wm, sc.wc)
         wm = c.a0 * u + c.a2 * v + c.a3 * a
         if g_old is None:
             r_hat = m.R + m.M @ wm
         else:
             r_hat = (1.0 - af) * m.R - g_old + (1.0 - am) * (m.M @ wm)
         if m.C is not None:
-            k_hat = k_hat + sc.wc * m.C
             wc = c.a1 * u + c.a4 * v + c.a5 * a
             r_hat = r_hat + (m.C @ wc if g_old is None else (1.0 - af) * (m.C @ wc))
         solve = _factor(k_hat, dense_below)
