@@ -139,6 +139,8 @@ def march(scene: Scene, steps: int, variant: str) -> dict[str, float]:
         if variant == "floor":
             # the floor: factor + solve of this very K̂, nothing else
             work = k_hat.copy() if dense else sp.csc_matrix(k_hat)
+            if not dense:
+                work.eliminate_zeros()
             t5 = clock()
             if dense:
                 fac = sla.cho_factor(work, overwrite_a=True, check_finite=False)

@@ -269,7 +269,11 @@ def _factor(k_hat: Any, dense_below: int) -> Callable[[FloatArray], FloatArray]:
             pass
         else:
             return lambda b: np.asarray(sla.cho_solve(factor, b, check_finite=False))
-    lu = spla.splu(sp.csc_matrix(k_hat), permc_spec="MMD_AT_PLUS_A")
+    csc = sp.csc_matrix(k_hat)  # new index arrays: K's pattern is left alone
+    # explicit zeros (a fixed pattern's entries that vanish here) mislead SuperLU's pivoting:
+    # measured 10x the fill and 13x the time on the paper linkage refined to 1e4 DOFs
+    csc.eliminate_zeros()
+    lu = spla.splu(csc, permc_spec="MMD_AT_PLUS_A")
     return lambda b: np.asarray(lu.solve(b))
 
 
