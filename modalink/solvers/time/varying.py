@@ -19,7 +19,10 @@ Chung–Hulbert's generalized-α has both. With constant matrices it *is* the fi
 method. Only the unconditionally stable parameters (``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are
 accepted.
 
-The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step.
+The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step:
+a dense Cholesky up to :data:`DENSE_MAX_DOFS` DOFs, else SuperLU (K, M and C may be dense
+arrays for small models; on one CSR pattern, as the parametric model gives them, K̂ is one sum
+of their data).
 The **modal** path takes the modes ``Φ₁`` of the new configuration (M₁-orthonormal), projects the
 state onto them (``x = Φ₁ᵀ M₁ U``) and the previous state's share of the balance (formed in
 the modal model of its own configuration), advances the decoupled modal equations with the
@@ -60,10 +63,10 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: Up to this many DOFs the direct path factors K̂ with a dense Cholesky (LAPACK ``potrf``),
-#: above it with SuperLU. Measured (``benchmarks/ked.py --scan``, one BLAS thread, K̂ of the
-#: paper linkage refined): factor + solve 0.12 against 0.34 ms at 145 DOFs, 0.24 against
-#: 0.49 ms at 205, 1.6 against 0.63 ms at 301, 20 against 1.7 ms at 1000: the beam models'
-#: K̂ is banded, so SuperLU wins early.
+#: above it with SuperLU. Measured (``benchmarks/ked.py --scan --clock cpu``, one BLAS thread,
+#: K̂ of the paper linkage refined), factor + solve: 0.13 against 0.19 ms at 145 DOFs, 0.24
+#: against 0.37 ms at 205, 0.53 against 0.50 ms at 301, 14.5 against 1.5 ms at 997: the beam
+#: models' K̂ is banded, so SuperLU wins early.
 DENSE_MAX_DOFS = 250
 
 
