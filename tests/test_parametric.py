@@ -269,3 +269,17 @@ def test_kinematics_step_by_step_from_the_previous_state_is_unchanged() -> None:
         for name in ("positions", "velocities", "accelerations"):
             a, b = getattr(fast, name), getattr(old, name)
             assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
+def test_modal_ked_path_equals_per_step_assembly() -> None:
+    """The modal path (20 modes and the static correction) on the parametric model too.
+
+    Its modes are recomputed from matrices equal to ~3e-13, so the histories agree to the
+    eigen solver's round-off amplified by the conditioning: measured 3e-10 of the peak over a
+    quarter revolution; bound 1e-8.
+    """
+    scene, req = _paper_transient(revolutions=0.25)
+    new = simulate(scene, "modal", request=req)
+    old = simulate(scene, "modal", request=req, assembly="per-step")
+    for key, ref in old.series.items():
+        assert np.max(np.abs(new.series[key] - ref)) < 1e-8 * np.max(np.abs(ref))

@@ -437,7 +437,14 @@ def _moving(
             C_d = pat.dense(cd) if damping.kind == "rayleigh" else None
             return StepMatrices(K=pat.dense(pm.k_data), M=pat.dense(pm.m_data), C=C_d, R=pm.R)
         C_s = pat.csr(cd) if damping.kind == "rayleigh" else None
-        return StepMatrices(K=pm.K, M=pm.M, C=C_s, R=pm.R)
+        if path == "direct":
+            return StepMatrices(K=pm.K, M=pm.M, C=C_s, R=pm.R)
+        # the eigen solvers get K and M without the pattern's explicit zeros (they mislead
+        # SuperLU's pivoting, see solvers.time.varying._factor)
+        K_m, M_m = pm.K.copy(), pm.M.copy()
+        K_m.eliminate_zeros()
+        M_m.eliminate_zeros()
+        return StepMatrices(K=K_m, M=M_m, C=C_s, R=pm.R)
 
     R0 = config0.load_vector(mats0, 0.0)
     u0 = _initial_state(mats0.K, R0, start_kind)

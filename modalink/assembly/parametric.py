@@ -97,7 +97,10 @@ class Pattern:
     flat: IntArray
 
     def csr(self, data: FloatArray) -> sp.csr_matrix:
-        """A CSR matrix with these entries."""
+        """A CSR matrix with these entries (sharing the read-only index arrays).
+
+        Copy it before changing its pattern in place.
+        """
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
     def dense(self, data: FloatArray) -> FloatArray:
@@ -109,12 +112,14 @@ class Pattern:
 
 def _pattern(indices: NDArray[Any], indptr: NDArray[Any], n: int) -> Pattern:
     rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
-    return Pattern(
-        n=n,
-        indices=np.asarray(indices, dtype=np.int32),
-        indptr=np.asarray(indptr, dtype=np.int32),
-        flat=rows * n + np.asarray(indices, dtype=np.int64),
-    )
+    # read-only: every position's CSR matrices share these arrays, so an in-place change
+    # (``eliminate_zeros``, ``sort_indices`` ...) must fail instead of corrupting the others
+    ind = np.array(indices, dtype=np.int32)
+    ptr = np.array(indptr, dtype=np.int32)
+    flat = rows * n + ind.astype(np.int64)
+    for a in (ind, ptr, flat):
+        a.setflags(write=False)
+    return Pattern(n=n, indices=ind, indptr=ptr, flat=flat)
 
 
 @dataclass(frozen=True, eq=False)
