@@ -13,18 +13,27 @@ guides of the elastic model are fixed to the ground). So, with ``s`` those scala
   :func:`~modalink.assembly.constraints.build_transformation` itself, once, by setting one
   scalar to one and the others to zero; affinity is checked at θ0);
 * ``K_q = Tᵀ K_raw T`` is, entry by entry, a sum over the element entries
-  ``T[p, a] k_e[p, q] T[q, b]``: the list of these triples is precomputed (the *product
-  plan*), and online ``K_q.data = bincount(plan, t₁ · k · t₂)`` on a pattern that is the
-  union over all configurations (M likewise, with the point masses);
+  ``T[p, a] k_e[p, q] T[q, b]``: the list of these triples (the *product plan*) is built once
+  on a pattern that is the union over all configurations. The triples whose two ``T``
+  entries are constant are weighted once, symmetrised (``(K + Kᵀ)/2`` as the assembly) and
+  stored as one sparse matrix ``P``; online ``K_q.data = P k + bincount(t₁ · k · t₂)`` over
+  the few triples with a moving ``T`` entry, ``k`` the element entries of the position (one
+  ``(16 E_b, 9) @ (9, 9)`` product with ``R_b ⊗ R_b`` per body). M likewise, with the point
+  masses;
 * the KED load ``R = Tᵀ [M_raw (g − a_rigid) + R_nodal(t)]`` is two scatters of element
   products, with the rigid accelerations from the state's arrays.
 
 No step loops over elements in Python. The result equals ``scene.at(θ).matrices()`` and
 :meth:`~modalink.assembly.configuration.Configuration.load_vector` to round-off (the summation
-order differs), in the same DOF order. A mechanism outside this structure (a prismatic guide
-whose direction turns with a moving body, or a ``T`` that fails the affinity check) gets a model
-that assembles at each position instead; :attr:`ParametricModel.exact` is then ``False`` and
-:attr:`ParametricModel.reason` says why, once.
+order differs), in the same DOF order, for kinematic states solved to round-off: the assembly
+places a node shared by two bodies by its first body's motion, so it carries the kinematic
+closure residual (up to the solver's tolerance, 1e-13 L), which the rigid rotation of each
+body's elements here does not; and it rounds the moved coordinates, which matters for short
+elements (K agrees to 1.5e-13 on the paper linkage refined to 1e4 DOFs). A mechanism outside
+this structure (a prismatic guide whose direction turns with a moving body, a ``T`` that fails
+the affinity check, or a model that fails the self-check against a fresh assembly at θ0) gets a
+model that assembles at each position instead; :attr:`ParametricModel.exact` is then ``False``
+and :attr:`ParametricModel.reason` says why, once.
 
 For a body turning about a fixed axis by φ, ``R_b ⊗ R_b`` holds the harmonics 0, 1 and 2 of φ
 (products of ``cos φ``, ``sin φ`` and constants), so each block is
@@ -55,7 +64,7 @@ from modalink.scene.types import Scene
 if TYPE_CHECKING:
     from modalink.kinematics import KinematicState
 
-__all__ = ["ParametricMatrices", "ParametricModel", "parametric_model"]
+__all__ = ["ParametricMatrices", "ParametricModel", "Pattern", "parametric_model"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
