@@ -283,3 +283,21 @@ def test_modal_ked_path_equals_per_step_assembly() -> None:
     old = simulate(scene, "modal", request=req, assembly="per-step")
     for key, ref in old.series.items():
         assert np.max(np.abs(new.series[key] - ref)) < 1e-8 * np.max(np.abs(ref))
+
+
+def test_simulate_runs_through_the_fallback_model(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A model that falls back (forced here) runs the KED path with the per-step results.
+
+    The fallback assembles at each position, as ``assembly="per-step"``, but factors K̂ by
+    Cholesky: the same discrete equations, so the histories agree to round-off (1e-9 of the
+    peak, as the acceptance bound above).
+    """
+    import modalink.analyses.transient as transient
+    from modalink.assembly import parametric
+
+    def forced(scene: Scene) -> parametric.ParametricModel:
+        return parametric._fallback(scene, scene.at().dofmap, "forced by the test")
+
+    monkeypatch.setattr(transient, "parametric_model", forced)
+    scene, req = _paper_transient(revolutions=0.25)
+    assert _same_history(scene, req) < 1e-9
