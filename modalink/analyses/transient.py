@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from modalink.analyses._entry import in_scene, require_choice, require_scene
 from modalink.assembly.configuration import Configuration, SystemMatrices, configure
+from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import InputError, SceneError
 from modalink.limits import check_limit
 from modalink.scene.types import OutputRequest, Scene, TransientAnalysis
@@ -47,6 +48,7 @@ from modalink.solvers.time import (
 )
 from modalink.solvers.time.newmark import NewmarkFamily
 from modalink.solvers.time.varying import (
+    DENSE_MAX_DOFS,
     ModalBasis,
     StepMatrices,
     direct_varying,
@@ -275,6 +277,7 @@ def simulate(
     *,
     request: TransientAnalysis | None = None,
     initial: Literal["rest", "static"] | None = None,
+    assembly: Literal["parametric", "per-step"] = "parametric",
 ) -> SimulationResult:
     """Integrate the scene's transient by the direct or the modal path.
 
@@ -289,6 +292,11 @@ def simulate(
     initial
         ``"rest"`` or ``"static"`` (default: rest for a fixed structure, static equilibrium
         under the θ0 load for a mechanism).
+    assembly
+        How a mechanism's model is built at each step: ``"parametric"`` (default: the
+        :mod:`~modalink.assembly.parametric` model, K̂ by dense Cholesky for small models) or
+        ``"per-step"`` (``scene.at(θ).matrices()`` and SuperLU at every step, as before; the
+        reference of the tests).
 
     Returns
     -------
@@ -309,6 +317,7 @@ def simulate(
         raise InputError(f"{fn}: path: expected 'direct' or 'modal', got {chosen!r}")
     if initial is not None:
         require_choice(fn, "initial", initial, ("rest", "static"))
+    require_choice(fn, "assembly", assembly, ("parametric", "per-step"))
     start_kind = initial or ("static" if scene.mechanism is not None else "rest")
     n_steps = _steps(scene, req)
     n_series = sum(len(o.dofs) for o in req.outputs)
@@ -320,11 +329,16 @@ def simulate(
         detail=f"{n_steps + 1} steps x {n_series} series and the time column of 8 B",
     )
     with in_scene(scene, "analysis.transient"):
-        return _simulate(scene, req, chosen, start_kind, n_steps)
+        return _simulate(scene, req, chosen, start_kind, n_steps, assembly)
 
 
 def _simulate(
-    scene: Scene, req: TransientAnalysis, chosen: Path, start_kind: str, n_steps: int
+    scene: Scene,
+    req: TransientAnalysis,
+    chosen: Path,
+    start_kind: str,
+    n_steps: int,
+    assembly: Literal["parametric", "per-step"],
 ) -> SimulationResult:
     damping = damping_model(scene)
     config0 = configure(scene, None)
@@ -339,7 +353,7 @@ def _simulate(
             integrator = "exact" if exact else req.integrator
         else:
             hist_t, hist_u, seconds, modes_used, params, timings = _moving(
-                scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind
+                scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind, assembly
             )
             integrator = req.integrator  # both paths of a mechanism use the chosen method
     series = {}
@@ -429,6 +443,7 @@ def _moving(
     S: sp.csr_matrix,
     n_steps: int,
     start_kind: str,
+    assembly: Literal["parametric", "per-step"] = "parametric",
 ) -> tuple[Any, Any, float, int, dict[str, Any], dict[str, float]]:
     from modalink.kinematics import MechanismSolver
 
@@ -446,19 +461,41 @@ def _moving(
     finite = mats0.n - mats0.massless_dofs
     count = _modal_count(req, finite, scene.file) if path == "modal" else finite
     kin_seconds = [0.0]
+    model = parametric_model(scene) if assembly == "parametric" else None
+    dense = path == "direct" and mats0.n <= DENSE_MAX_DOFS
 
     def system_at(t: float) -> StepMatrices:
         t0 = time.perf_counter()
         state = kin.at_time(t, previous[-1])
         previous[-1] = state
         kin_seconds[0] += time.perf_counter() - t0
-        config = configure(scene, state.theta, state)
-        mats = config.matrices(check=False)
-        C = damping.matrix(mats.K, mats.M)
+        if model is None:
+            config = configure(scene, state.theta, state)
+            mats = config.matrices(check=False)
+            C = damping.matrix(mats.K, mats.M)
+            if damping.kind == "modal" and path == "direct":
+                phi, w = _modes(mats.K, mats.M, finite, None)
+                C = modal_damping_matrix(mats.M, phi, w, damping.xi)
+            return StepMatrices(K=mats.K, M=mats.M, C=C, R=config.load_vector(mats, t))
+        pm = model.at(state, t)
         if damping.kind == "modal" and path == "direct":
-            phi, w = _modes(mats.K, mats.M, finite, None)
-            C = modal_damping_matrix(mats.M, phi, w, damping.xi)
-        return StepMatrices(K=mats.K, M=mats.M, C=C, R=config.load_vector(mats, t))
+            K, M = pm.K, pm.M
+            phi, w = _modes(K, M, finite, None)
+            return StepMatrices(K=K, M=M, C=modal_damping_matrix(M, phi, w, damping.xi), R=pm.R)
+        cd = damping.alpha * pm.m_data + damping.beta * pm.k_data
+        pat = pm.pattern
+        if dense:
+            C_d = pat.dense(cd) if damping.kind == "rayleigh" else None
+            return StepMatrices(K=pat.dense(pm.k_data), M=pat.dense(pm.m_data), C=C_d, R=pm.R)
+        C_s = pat.csr(cd) if damping.kind == "rayleigh" else None
+        if path == "direct":
+            return StepMatrices(K=pm.K, M=pm.M, C=C_s, R=pm.R)
+        # the eigen solvers get K and M without the pattern's explicit zeros (they mislead
+        # SuperLU's pivoting, see solvers.time.varying._factor)
+        K_m, M_m = pm.K.copy(), pm.M.copy()
+        K_m.eliminate_zeros()
+        M_m.eliminate_zeros()
+        return StepMatrices(K=K_m, M=M_m, C=C_s, R=pm.R)
 
     R0 = config0.load_vector(mats0, 0.0)
     u0 = _initial_state(mats0.K, R0, start_kind)
@@ -470,6 +507,7 @@ def _moving(
         hist = direct_varying(
             system_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
             alpha_m=alpha_m, alpha_f=alpha_f, r0=R0,
+            dense_below=DENSE_MAX_DOFS if model is not None else 0,
         )  # fmt: skip
         modes_used = 0
     else:

@@ -19,7 +19,10 @@ Chung–Hulbert's generalized-α has both. With constant matrices it *is* the fi
 method. Only the unconditionally stable parameters (``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are
 accepted.
 
-The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step.
+The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step:
+a dense Cholesky up to :data:`DENSE_MAX_DOFS` DOFs, else SuperLU (K, M and C may be dense
+arrays for small models; on one CSR pattern, as the parametric model gives them, K̂ is one sum
+of their data).
 The **modal** path takes the modes ``Φ₁`` of the new configuration (M₁-orthonormal), projects the
 state onto them (``x = Φ₁ᵀ M₁ U``) and the previous state's share of the balance (formed in
 the modal model of its own configuration), advances the decoupled modal equations with the
@@ -40,6 +43,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -48,6 +52,7 @@ from modalink.solvers.time.newmark import NewmarkConstants
 from modalink.vocabulary import FloatArray
 
 __all__ = [
+    "DENSE_MAX_DOFS",
     "ModalBasis",
     "StepMatrices",
     "VaryingHistory",
@@ -55,14 +60,25 @@ __all__ = [
     "modal_varying",
 ]
 
+#: Up to this many DOFs the direct path factors K̂ with a dense Cholesky (LAPACK ``potrf``),
+#: above it with SuperLU. Measured (``benchmarks/ked.py --scan --clock cpu``, one BLAS thread,
+#: K̂ of the paper linkage refined), factor + solve: 0.13 against 0.19 ms at 145 DOFs, 0.24
+#: against 0.37 ms at 205, 0.53 against 0.50 ms at 301, 14.5 against 1.5 ms at 997: the beam
+#: models' K̂ is banded, so SuperLU wins early.
+DENSE_MAX_DOFS = 250
+
 
 @dataclass(frozen=True)
 class StepMatrices:
-    """The equations at one time: K, M, C (``None`` = no damping) and the load R."""
+    """The equations at one time: K, M, C (``None`` = no damping) and the load R.
 
-    K: sp.csr_matrix
-    M: sp.csr_matrix
-    C: sp.csr_matrix | None
+    K, M and C are sparse (CSR) or, for small models, dense ``(n, n)`` arrays: the stepper
+    only adds them and multiplies vectors by them.
+    """
+
+    K: sp.csr_matrix | FloatArray
+    M: sp.csr_matrix | FloatArray
+    C: sp.csr_matrix | FloatArray | None
     R: FloatArray
 
 
@@ -214,6 +230,54 @@ def _modal_old_forces(
     return np.asarray(m.M @ (phi @ inner) - sc.alpha_f * m.R)
 
 
+def _same_pattern(a: Any, b: Any) -> bool:
+    """Both CSR with the same sorted pattern (the parametric model's K, M and C)."""
+    if not (sp.isspmatrix_csr(a) and sp.isspmatrix_csr(b)) or a.shape != b.shape:
+        return False
+    if not (a.has_sorted_indices and b.has_sorted_indices and a.nnz == b.nnz):
+        return False
+    return all(
+        x is y or np.array_equal(x, y) for x, y in ((a.indptr, b.indptr), (a.indices, b.indices))
+    )
+
+
+def _effective(m: StepMatrices, wk: float, wm: float, wc: float) -> Any:
+    """``K̂ = wk K + wm M + wc C``; one sum of the data when the three share a CSR pattern."""
+    K: Any = m.K
+    M: Any = m.M
+    C: Any = m.C
+    if _same_pattern(K, M) and (C is None or _same_pattern(K, C)):
+        data = wk * K.data + wm * M.data
+        if C is not None:
+            data += wc * C.data
+        return sp.csr_matrix((data, K.indices, K.indptr), shape=K.shape)
+    k_hat = wk * K + wm * M
+    return k_hat if C is None else k_hat + wc * C
+
+
+def _factor(k_hat: Any, dense_below: int) -> Callable[[FloatArray], FloatArray]:
+    """A solver of ``K̂ x = b``: dense Cholesky up to ``dense_below`` DOFs, else SuperLU.
+
+    A K̂ that is not positive definite (it is, for a positive definite K or M and the accepted
+    parameters) falls back to the sparse LU.
+    """
+    n = k_hat.shape[0]
+    if n <= dense_below:
+        dense = k_hat if isinstance(k_hat, np.ndarray) else k_hat.toarray()
+        try:
+            factor = sla.cho_factor(dense, lower=False, overwrite_a=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            pass
+        else:
+            return lambda b: np.asarray(sla.cho_solve(factor, b, check_finite=False))
+    csc = sp.csc_matrix(k_hat)  # new index arrays: K's pattern is left alone
+    # explicit zeros (a fixed pattern's entries that vanish here) mislead SuperLU's pivoting:
+    # measured 10x the fill and 13x the time on the paper linkage refined to 1e4 DOFs
+    csc.eliminate_zeros()
+    lu = spla.splu(csc, permc_spec="MMD_AT_PLUS_A")
+    return lambda b: np.asarray(lu.solve(b))
+
+
 def _finite(u: FloatArray, t: float) -> None:
     if not np.all(np.isfinite(u)):
         raise NumericalError(f"the response became non-finite at t = {t:.6g} s")
@@ -232,6 +296,7 @@ def direct_varying(
     alpha_m: float = 0.0,
     alpha_f: float = 0.0,
     r0: FloatArray | None = None,
+    dense_below: int = DENSE_MAX_DOFS,
 ) -> VaryingHistory:
     """Direct generalized-alpha over time-varying matrices (K̂ refactored every step).
 
@@ -259,6 +324,9 @@ def direct_varying(
         (0 and 0: Newmark; HHT: ``0, -alpha``); ``alpha_m <= alpha_f <= 1/2``.
     r0
         Load at ``t = 0``, used when ``alpha_f != 0`` (default: ``system_at(0.0).R``).
+    dense_below
+        Models up to this many DOFs factor K̂ with a dense Cholesky (default
+        :data:`DENSE_MAX_DOFS`; 0: always SuperLU).
 
     Returns
     -------
@@ -282,19 +350,18 @@ def direct_varying(
         t0 = time.perf_counter()
         m = system_at(t)
         t1 = time.perf_counter()
-        k_hat = (sc.wk * m.K if af else m.K) + sc.wm * m.M
+        k_hat = _effective(m, sc.wk if af else 1.0, sc.wm, sc.wc)
         wm = c.a0 * u + c.a2 * v + c.a3 * a
         if g_old is None:
             r_hat = m.R + m.M @ wm
         else:
             r_hat = (1.0 - af) * m.R - g_old + (1.0 - am) * (m.M @ wm)
         if m.C is not None:
-            k_hat = k_hat + sc.wc * m.C
             wc = c.a1 * u + c.a4 * v + c.a5 * a
             r_hat = r_hat + (m.C @ wc if g_old is None else (1.0 - af) * (m.C @ wc))
-        lu = spla.splu(sp.csc_matrix(k_hat), permc_spec="MMD_AT_PLUS_A")
+        solve = _factor(k_hat, dense_below)
         t2 = time.perf_counter()
-        u_new = lu.solve(r_hat)
+        u_new = solve(r_hat)
         a_new = c.a0 * (u_new - u) - c.a2 * v - c.a3 * a
         v = v + c.a6 * a + c.a7 * a_new
         u, a = u_new, a_new
