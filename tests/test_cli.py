@@ -12,6 +12,7 @@ import scipy.linalg
 
 from modalink.cli.main import main
 from modalink.scene import load_scene
+from modalink.validation.enclosure import eigenvalues_enclosed
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "paper_linkage.toml"
@@ -65,7 +66,15 @@ def test_modes_json_contract(capsys, solver):
     assert cert["sturm_ok"] is True
     assert cert["sturm_count"] == 6
     assert cert["max_relative_residual"] <= 1e-8
-    np.testing.assert_allclose(doc["frequencies_hz"], dense_frequencies(6), rtol=1e-9)
+    # Reference: the exact eigenvalues of the pair, enclosed by Sturm counts in 50-digit
+    # arithmetic (modalink.validation.enclosure). A dense eigh is no reference at this size: its
+    # error, ~eps * lambda_max / lambda_i (1.2e-8 here), was measured at 2.5e-10 and moves with
+    # the BLAS kernel. The solvers' Rayleigh-Ritz polished eigenvalues were within 3e-11; 2e-9
+    # (1e-9 in frequency) leaves 60x for other kernels and still catches a wrong or missed mode
+    # (relative gaps >= 0.06).
+    mats = load_scene(PAPER).at().matrices()
+    lam = (2 * np.pi * np.asarray(doc["frequencies_hz"])) ** 2
+    assert eigenvalues_enclosed(mats.K, mats.M, lam, rtol=2e-9).all()
 
 
 def test_modes_shapes_per_node(capsys):
@@ -84,7 +93,8 @@ def test_readme_frequency_table_is_true():
     assert row is not None
     printed = np.array([float(v) for v in row.group(1).split("|")])
     assert len(printed) == 10
-    # printed to 3 decimals
+    # printed to 3 decimals: rounding is at most 5e-4 Hz; 1e-4 more covers the dense eigh
+    # reference, whose error bound here, eps * lambda_max / lambda_i, is below 2e-7 Hz
     np.testing.assert_allclose(printed, dense_frequencies(10), atol=6e-4)
 
 

@@ -12,6 +12,7 @@ from builders import element, header, nodes_table, support
 from modalink.scene import parse_scene
 from modalink.solvers.eigen import solve_modes
 from modalink.validation import beams
+from modalink.validation.enclosure import eigenvalues_enclosed
 
 BACKENDS = ["subspace", "arpack", "dense", pytest.param("slepc", marks=pytest.mark.slepc)]
 E, RHO = 2.0e11, 7850.0
@@ -42,8 +43,12 @@ def test_symmetric_star_repeated_frequencies(backend, star_matrices):
     K, M = star_matrices.K, star_matrices.M
     modes = solve_modes(K, M, 9, solver=backend, rng=1)
     f = np.asarray(modes.frequencies_hz)
-    ref = scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, 8])
-    np.testing.assert_allclose(modes.eigenvalues, ref, rtol=1e-9)
+    # Reference: the exact eigenvalues, enclosed by Sturm counts in 50-digit arithmetic
+    # (modalink.validation.enclosure), repeated ones included. A dense eigh was 1.1e-10 off on
+    # lambda_1 (its error is ~eps * lambda_max / lambda_i) and rounds differently per BLAS kernel.
+    # The backends' Rayleigh-Ritz polished eigenvalues were within 1e-12 of it: 1e-9 leaves 1000x
+    # for other kernels and still catches a wrong or missed mode (relative gaps here >= 0.7).
+    assert eigenvalues_enclosed(K, M, modes.eigenvalues, rtol=1e-9).all()
     for group in (slice(0, 3), slice(3, 6), slice(6, 9)):
         assert np.ptp(f[group]) <= 1e-9 * f[group].mean()
     w1 = beams.euler_bernoulli_frequencies("clamped-free", 1, E, IZ, RHO, A, 0.3)[0]

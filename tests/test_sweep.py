@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from modalink.analyses.sweep import sweep, sweep_angles
 from modalink.cli.main import main
 from modalink.exceptions import InputError
 from modalink.reports.sweep import write_sweep
 from modalink.scene import load_scene
+from modalink.validation.enclosure import eigenvalues_enclosed
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "paper_linkage.toml"
@@ -39,12 +39,15 @@ def test_grid_includes_stop_when_on_grid():
 
 
 def test_every_position_matches_an_independent_dense_solve(paper, coarse):
-    # Reference: scipy.linalg.eigh on the dense pair at a few angles (independent path).
+    # Reference: the exact eigenvalues of the assembled pair at a few angles, enclosed by Sturm
+    # counts in 50-digit arithmetic (modalink.validation.enclosure), independent of the solver.
+    # A dense eigh is no reference at 1e-9: its error, ~eps * lambda_max / lambda_i (1.2e-8
+    # here, lambda_max / lambda_1 ~ 5e7), was measured at 7e-10 and moves with the BLAS kernel;
+    # the sweep itself is within 1.4e-11. Frequencies within 1e-9 = eigenvalues within 2e-9.
     for k in (0, 7, 19):
         mats = paper.at(math.radians(coarse.angles_deg[k])).matrices()
-        w = scipy.linalg.eigh(mats.K.toarray(), mats.M.toarray(), eigvals_only=True)
-        ref = np.sqrt(w[:6]) / (2 * math.pi)
-        np.testing.assert_allclose(coarse.sorted_frequencies_hz[k], ref, rtol=1e-9)
+        lam = (2 * math.pi * np.asarray(coarse.sorted_frequencies_hz[k])) ** 2
+        assert eigenvalues_enclosed(mats.K, mats.M, lam, rtol=2e-9).all(), k
     assert coarse.sturm_ok.all()
     assert coarse.max_residual.max() <= 1e-8
 
