@@ -24,9 +24,14 @@ def test_fourbar_closes_its_loop(branch):
     fb = lk.fourbar(a, b, c, d, THETA, 3.0, -2.0, branch=branch)
     # vector loop a e^{iθ2} + b e^{iθ3} − c e^{iθ4} − d = 0 (module docstring)
     loop = a * np.exp(1j * fb.theta2) + b * np.exp(1j * fb.theta3) - c * np.exp(1j * fb.theta4) - d
-    assert np.max(np.abs(loop)) < 1e-15
-    assert np.allclose(np.abs(fb.B - fb.A), b, atol=1e-15, rtol=0)
-    assert np.allclose(np.abs(fb.B - d), c, atol=1e-15, rtol=0)
+    # rounding only: each term carries its angle's error (~eps * 2 pi from acos/atan2), exp's
+    # (an ulp or two, libm- and SIMD-dependent) and the product's and sum's, so the closure is
+    # good to a few eps per unit of loop length; measured 1.6e-16 (0.6 eps x 1.15 m), 16 eps x
+    # 1.15 m = 4.1e-15 leaves 25x, and a wrong angle (a wrong branch or formula) misses by ~0.1
+    tol = 16 * np.finfo(float).eps * (a + b + c + d)
+    assert np.max(np.abs(loop)) < tol
+    assert np.allclose(np.abs(fb.B - fb.A), b, atol=tol, rtol=0)
+    assert np.allclose(np.abs(fb.B - d), c, atol=tol, rtol=0)
     # branch +1: B on the left of A -> O4 (cross product > 0)
     side = np.imag(np.conj(d - fb.A) * (fb.B - fb.A))
     assert np.all(np.sign(side) == branch)

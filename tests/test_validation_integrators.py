@@ -36,12 +36,13 @@ def test_average_acceleration_period_elongation_3_2075_percent() -> None:
 
 def test_average_acceleration_closed_form_over_a_range() -> None:
     wdt = np.linspace(0.01, 3.0, 40)
-    np.testing.assert_allclose(
-        period_elongation(Newmark(), wdt),
-        average_acceleration_period_ratio(wdt) - 1.0,
-        rtol=1e-10,
-        atol=1e-11,
-    )
+    ref = average_acceleration_period_ratio(wdt) - 1.0
+    # The principal roots exp(+-i Omega_bar) of the amplification matrix are only ~2 Omega
+    # apart, so LAPACK's eigvals resolves Omega_bar to ~eps / Omega and the elongation to
+    # ~eps / Omega^2 (2.2e-12 at Omega = 0.01; measured 1.6e-12 there): 50 eps / Omega^2 bounds
+    # that rounding with margin (still 1.3e-5 of the value at Omega = 0.01), plus 1e-10 relative
+    err = np.abs(period_elongation(Newmark(), wdt) - ref)
+    assert np.all(err <= 50 * np.finfo(float).eps / wdt**2 + 1e-10 * np.abs(ref)), err.max()
     np.testing.assert_allclose(spectral_radius(Newmark(), wdt), 1.0, rtol=1e-12)
     np.testing.assert_allclose(amplitude_decay_per_cycle(Newmark(), wdt), 0.0, atol=1e-11)
     # generalized-alpha with rho_inf = 1 is the trapezoidal rule on the same roots
