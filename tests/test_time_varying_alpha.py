@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from test_time_support import chain, modes, sdof
-from test_transient import rel_error, with_transient
+from test_transient import rel_error, round_off, with_transient
 
 from modalink.analyses.transient import simulate
 from modalink.exceptions import InputError
@@ -213,7 +213,9 @@ def test_moving_linkage_modal_all_modes_equals_direct_with_alpha_methods(
     direct = simulate(paper, "direct", request=req)
     modal = simulate(paper, "modal", request=req)
     assert len(direct.time) == 13  # 0.1 rev = 36 deg = 12 steps of 3 deg
-    assert rel_error(modal, direct) < 1e-8
+    # rounding only: measured 2.3e-9 (Haswell) and 4.8e-9 (Prescott kernel), 0.4 of the floor
+    # eps * lambda_max / lambda_1 = 1.2e-8 (test_transient.round_off); 1e-8 was below it
+    assert rel_error(modal, direct) < 4 * round_off(paper)
     for result in (direct, modal):
         assert result.integrator == kind
         for key, value in expected.items():

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from modalink.analyses.transient import simulate
 from modalink.cli.main import main
@@ -34,6 +35,20 @@ def rel_error(a, b):
     )
 
 
+def round_off(scene):
+    """``eps * lambda_max / lambda_1`` of the scene's pencil at its start: the rounding floor.
+
+    Two backward-stable solutions of the same discrete equations (the modal path with every
+    mode and the direct path) differ by up to about eps times the condition of the problem,
+    ``lambda_max / lambda_1`` (Higham, *Accuracy and Stability of Numerical Algorithms*, §7.1),
+    by an amount that depends on the BLAS kernel: 5e5 on the frame (1.1e-10), 5e7 on the paper
+    linkage at theta = 0 (1.2e-8; 1.1e-8 at 12, 24 and 36 degrees).
+    """
+    mats = scene.at().matrices()
+    lam = scipy.linalg.eigh(mats.K.toarray(), mats.M.toarray(), eigvals_only=True)
+    return float(np.finfo(float).eps * lam[-1] / lam[0])
+
+
 @pytest.fixture(scope="module")
 def paper():
     return load_scene(PAPER)
@@ -58,7 +73,10 @@ def test_fixed_frame_modal_all_modes_equals_direct(frame):
     req = with_transient(frame, modal={"count": "all", "static_correction": False})
     modal = simulate(frame, "modal", request=req)
     assert modal.modes == 63
-    assert rel_error(modal, direct) < 1e-10
+    # rounding only: measured 2.0e-11 (Haswell) and 3.1e-11 (Prescott kernel), 0.3 of the
+    # floor eps * lambda_max / lambda_1 (round_off); 4x the floor (4.4e-10) leaves 10x on
+    # both, and a basis truncated to 10 modes misses by 0.13 (measured, paper scene below)
+    assert rel_error(modal, direct) < 4 * round_off(frame)
     assert np.abs(direct.series["3.uz"]).max() > 0  # the step load moves the frame
 
 
@@ -77,7 +95,8 @@ def test_fixed_frame_modal_follows_the_chosen_integrator(frame, integrator, extr
     modal = simulate(frame, "modal", request=req_all)
     assert modal.integrator == integrator
     assert modal.parameters == direct.parameters
-    assert rel_error(modal, direct) < 1e-10
+    # rounding only: measured 2.3e-11 / 3.4e-11 (Haswell / Prescott), 4x the floor as above
+    assert rel_error(modal, direct) < 4 * round_off(frame)
     newmark = simulate(frame, "direct")
     assert rel_error(newmark, direct) > 1e-6  # and the integrator does matter here
 
@@ -89,7 +108,9 @@ def test_moving_linkage_modal_all_modes_equals_direct(paper):
     direct = simulate(paper, "direct", request=req)
     modal = simulate(paper, "modal", request=req)
     assert len(direct.time) == 13  # 0.1 rev = 36 deg = 12 steps of 3 deg
-    assert rel_error(modal, direct) < 1e-8
+    # rounding only: measured 2.3e-9 (Haswell) and 4.8e-9 (Prescott kernel), 0.4 of the floor
+    # eps * lambda_max / lambda_1 = 1.2e-8 (round_off); the old 1e-8 was below that floor
+    assert rel_error(modal, direct) < 4 * round_off(paper)
 
 
 @pytest.mark.slow
