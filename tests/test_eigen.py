@@ -289,7 +289,12 @@ def test_lumped_statically_condensed_frequencies() -> None:
     th = np.arange(1, K.shape[0], 2)
     lam_ref = reference(K, M, 30)[0]
     modes = solve_modes(K, M, 30, solver="subspace")  # the whole finite spectrum
-    np.testing.assert_allclose(modes.eigenvalues, lam_ref, rtol=BACKEND_RTOL)
+    # With the whole spectrum in the basis, mode i is only good to ~eps * lambda_max / lambda_i
+    # (the Rayleigh-Ritz step is then a dense solve of the condensed pencil; lam_ref[-1] is
+    # lambda_max): 6.9e-10 on lambda_1 here, close to BACKEND_RTOL. Measured on lambda_1:
+    # 1.9e-10 (Haswell), 5.7e-10 (Prescott kernel); 8x that floor per mode, >= BACKEND_RTOL.
+    rtol = np.maximum(BACKEND_RTOL, 8 * np.finfo(float).eps * lam_ref[-1] / lam_ref)
+    assert np.all(np.abs(modes.eigenvalues - lam_ref) <= rtol * lam_ref)
     assert modes.massless_dofs == 30
     np.testing.assert_array_equal(modes.massless_index, th)
     # Euler-Bernoulli cantilever: omega_1 = 1.875104^2 sqrt(EI / rho A L^4)
