@@ -30,6 +30,7 @@ from modalink.elements.sections import rectangle
 from modalink.exceptions import SingularSystemError
 from modalink.scene import parse_scene
 from modalink.validation import beams
+from modalink.validation.inertia import certified_eigenvalues
 
 E, NU, RHO = 2.0e11, 0.3, 7850.0
 G = E / (2 * (1 + NU))
@@ -344,7 +345,14 @@ def test_tip_mass_on_light_cantilever():
     text = header(material=light) + nodes_table({1: (0, 0, 0), 2: (L, 0, 0)})
     text += element(1, 1, 2, subdivide=4) + support(1)
     text += f"[[masses]]\nnode = 2\nmass = {m_tip}\n"
-    w = frequencies(text, 1)
+    # The beam's own modes are ~8e9 times stiffer than the tip-mass mode, so a dense eigh is
+    # good only to eps * lambda_max / lambda_1 = 1.8e-6 here (it was 4.8e-7 off on lambda_1, by
+    # an amount that depends on the BLAS kernel): it only seeds the reference, the eigenvalue
+    # certified by 50-digit Sturm bisection (modalink.validation.inertia) to 1e-12.
+    mats = parse_scene(text).at().matrices()
+    lam, _ = certified_eigenvalues(mats.K, mats.M, frequencies(text, 1) ** 2, rtol=1e-12)
     k_bend = 3 * E * SEC["Iz"] / L**3  # weak axis: bending about z (width 0.01 along y)
     m_beam = rho * SEC["A"] * L
-    assert w[0] == pytest.approx(math.sqrt(k_bend / (m_tip + 33 / 140 * m_beam)), rel=1e-6)
+    # Rayleigh's error O((m_b/m_tip)^2) = 1e-8 sets the tolerance (10x); measured 8e-12
+    rayleigh = math.sqrt(k_bend / (m_tip + 33 / 140 * m_beam))
+    assert math.sqrt(lam[0]) == pytest.approx(rayleigh, rel=1e-7)
