@@ -423,7 +423,12 @@ def test_warning_threshold_is_an_option(fourbar_scene):
 
 
 def test_paper_rates_agree_with_central_differences(paper_solver):
-    h = 1e-4  # rad; truncation ~h^2, rounding ~1e-16 / h^2 = 1e-8 relative at most
+    # h = 1e-4 rad: truncation ~h^2 = 1e-8 relative (1e-6 leaves margin). Rounding: positions
+    # carry a few ulps (4 eps |x|max), which the first difference amplifies by w / h (1e-11
+    # relative here) and the second by 4 w^2 / h^2: 16 eps |x|max w^2 / h^2 (1.6e-3..2.8e-3
+    # m/s^2, 1e-6..2e-6 of the largest acceleration) is added to that tolerance (measured
+    # 1.0e-7 on Haswell, 1.4e-7 on the Prescott kernel: 0.10 and 0.14 of the old 1e-6 alone).
+    h = 1e-4
     for deg in (0.0, 47.0, 133.0, 251.0):
         mid = paper_solver.solve(math.radians(deg))
         w = mid.omega
@@ -434,7 +439,8 @@ def test_paper_rates_agree_with_central_differences(paper_solver):
         v_fd = (plus.positions - minus.positions) / (2 * h) * w
         a_fd = (plus.positions - 2 * mid.positions + minus.positions) / h**2 * w**2
         close(mid.velocities, v_fd, 1e-6)
-        close(mid.accelerations, a_fd, 1e-6)
+        a_round = 16 * np.finfo(float).eps * np.abs(mid.positions).max() * w**2 / h**2
+        assert np.abs(mid.accelerations - a_fd).max() <= 1e-6 * np.abs(a_fd).max() + a_round
         # [ω]× ≈ (R+ − R−)/(2h) Rᵀ θ̇ and the same for α from ω
         for k, name in enumerate(mid.body_names):
             W = (plus.rotations[k] - minus.rotations[k]) / (2 * h) @ mid.rotations[k].T * w
