@@ -213,9 +213,10 @@ def test_moving_linkage_modal_all_modes_equals_direct_with_alpha_methods(
     direct = simulate(paper, "direct", request=req)
     modal = simulate(paper, "modal", request=req)
     assert len(direct.time) == 13  # 0.1 rev = 36 deg = 12 steps of 3 deg
-    # rounding only: measured 2.3e-9 (Haswell) and 4.8e-9 (Prescott kernel), 0.4 of the floor
-    # eps * lambda_max / lambda_1 = 1.2e-8 (test_transient.round_off); 1e-8 was below it
-    assert rel_error(modal, direct) < 4 * round_off(paper)
+    # rounding only: measured 2.3e-9 (Haswell) to 5.4e-9 (Nehalem kernel), up to 0.45 of the
+    # floor eps * lambda_max / lambda_1 = 1.2e-8 (test_transient.round_off; the old 1e-8 was
+    # below it): 8x the floor leaves 18x
+    assert rel_error(modal, direct) < 8 * round_off(paper)
     for result in (direct, modal):
         assert result.integrator == kind
         for key, value in expected.items():

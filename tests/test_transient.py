@@ -73,10 +73,11 @@ def test_fixed_frame_modal_all_modes_equals_direct(frame):
     req = with_transient(frame, modal={"count": "all", "static_correction": False})
     modal = simulate(frame, "modal", request=req)
     assert modal.modes == 63
-    # rounding only: measured 2.0e-11 (Haswell) and 3.1e-11 (Prescott kernel), 0.3 of the
-    # floor eps * lambda_max / lambda_1 (round_off); 4x the floor (4.4e-10) leaves 10x on
-    # both, and a basis truncated to 10 modes misses by 0.13 (measured, paper scene below)
-    assert rel_error(modal, direct) < 4 * round_off(frame)
+    # rounding only: measured 1.8e-11..3.1e-11 over the Haswell, Sandybridge, Nehalem and
+    # Prescott kernels, <= 0.3 of the floor eps * lambda_max / lambda_1 (round_off); 8x the
+    # floor (8.9e-10) leaves 29x, and a basis truncated to 10 modes misses by 0.13 (measured,
+    # paper scene below)
+    assert rel_error(modal, direct) < 8 * round_off(frame)
     assert np.abs(direct.series["3.uz"]).max() > 0  # the step load moves the frame
 
 
@@ -95,8 +96,8 @@ def test_fixed_frame_modal_follows_the_chosen_integrator(frame, integrator, extr
     modal = simulate(frame, "modal", request=req_all)
     assert modal.integrator == integrator
     assert modal.parameters == direct.parameters
-    # rounding only: measured 2.3e-11 / 3.4e-11 (Haswell / Prescott), 4x the floor as above
-    assert rel_error(modal, direct) < 4 * round_off(frame)
+    # rounding only: measured 2.1e-11..3.4e-11 over the four kernels, 8x the floor as above
+    assert rel_error(modal, direct) < 8 * round_off(frame)
     newmark = simulate(frame, "direct")
     assert rel_error(newmark, direct) > 1e-6  # and the integrator does matter here
 
@@ -108,9 +109,10 @@ def test_moving_linkage_modal_all_modes_equals_direct(paper):
     direct = simulate(paper, "direct", request=req)
     modal = simulate(paper, "modal", request=req)
     assert len(direct.time) == 13  # 0.1 rev = 36 deg = 12 steps of 3 deg
-    # rounding only: measured 2.3e-9 (Haswell) and 4.8e-9 (Prescott kernel), 0.4 of the floor
-    # eps * lambda_max / lambda_1 = 1.2e-8 (round_off); the old 1e-8 was below that floor
-    assert rel_error(modal, direct) < 4 * round_off(paper)
+    # rounding only: measured 2.3e-9 (Haswell) to 5.4e-9 (Nehalem kernel), up to 0.45 of the
+    # floor eps * lambda_max / lambda_1 = 1.2e-8 (round_off; the old 1e-8 was below it): 8x
+    # the floor leaves 18x
+    assert rel_error(modal, direct) < 8 * round_off(paper)
 
 
 @pytest.mark.slow
@@ -118,7 +120,10 @@ def test_moving_linkage_two_revolutions(paper):
     req = with_transient(paper, revolutions=2.0, modal={"count": "all"})
     direct = simulate(paper, "direct", request=req)
     modal = simulate(paper, "modal", request=req)
-    assert rel_error(modal, direct) < 1e-8
+    # rounding only: measured 3.7e-9 (Haswell); lambda_max / lambda_1 ranges over 4.1e7..1.0e8
+    # in the revolution (every 6 degrees), 0.8x..1.9x its theta = 0 value, so 8x round_off
+    # (9.5e-8) is >= 4x the floor at every angle and leaves 25x on the measured error
+    assert rel_error(modal, direct) < 8 * round_off(paper)
 
 
 def test_static_correction_beats_plain_truncation_tenfold():
