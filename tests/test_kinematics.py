@@ -472,6 +472,7 @@ def test_paper_slider_stroke_and_conditioning(paper_revolution):
 
     lo, hi = vertex(int(np.argmin(x))), vertex(int(np.argmax(x)))
     # NOTES §2: slider stroke 0.3824-0.7237 m (x of node 23)
+    # (printed to 4 decimals: half a unit, 5e-5, is the reference's own accuracy; measured 4.2e-5)
     assert lo == pytest.approx(0.3824, abs=5e-5)
     assert hi == pytest.approx(0.7237, abs=5e-5)
     # NOTES §2: largest condition number 12.2 in their scaling; ours is finite and moderate

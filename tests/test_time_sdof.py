@@ -75,7 +75,9 @@ def test_measured_period_elongation_and_decay_equal_closed_forms(
 
 
 def test_average_acceleration_elongation_3_2075_percent_from_zero_crossings() -> None:
-    # Closed form T_bar/T = Omega / (2 arctan(Omega/2)) (Hughes §9.1): 3.2075 % at dt/T = 0.1
+    # Closed form T_bar/T = Omega / (2 arctan(Omega/2)) (Hughes §9.1): 3.2075 % at dt/T = 0.1;
+    # the reference is printed to 10 decimals (+-5e-11, measured 2.3e-11 off): abs 1e-10 is
+    # that rounding with 2x margin, scalar arctan adds ~1e-17 (no BLAS involved)
     assert average_acceleration_period_elongation(0.1) == pytest.approx(0.0320749106, abs=1e-10)
     dt = 0.1
     n_cycles = 400
