@@ -69,9 +69,9 @@ def test_modes_json_contract(capsys, solver):
     # Reference: the exact eigenvalues of the pair, enclosed by Sturm counts in 50-digit
     # arithmetic (modalink.validation.enclosure). A dense eigh is no reference at this size: its
     # error, ~eps * lambda_max / lambda_i (1.2e-8 here), was measured at 2.5e-10 and moves with
-    # the BLAS kernel. The solvers' Rayleigh-Ritz polished eigenvalues were within 3e-11; 2e-9
-    # (1e-9 in frequency) leaves 60x for other kernels and still catches a wrong or missed mode
-    # (relative gaps >= 0.06).
+    # the BLAS kernel. The solvers' Rayleigh-Ritz polished eigenvalues were within 3e-11
+    # (Haswell, Prescott) and 1e-10 (Sandybridge kernel): 2e-9 (1e-9 in frequency) leaves 20x
+    # and still catches a wrong or missed mode (relative gaps >= 0.06).
     mats = load_scene(PAPER).at().matrices()
     lam = (2 * np.pi * np.asarray(doc["frequencies_hz"])) ** 2
     assert eigenvalues_enclosed(mats.K, mats.M, lam, rtol=2e-9).all()

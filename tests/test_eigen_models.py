@@ -46,8 +46,9 @@ def test_symmetric_star_repeated_frequencies(backend, star_matrices):
     # Reference: the exact eigenvalues, enclosed by Sturm counts in 50-digit arithmetic
     # (modalink.validation.enclosure), repeated ones included. A dense eigh was 1.1e-10 off on
     # lambda_1 (its error is ~eps * lambda_max / lambda_i) and rounds differently per BLAS kernel.
-    # The backends' Rayleigh-Ritz polished eigenvalues were within 1e-12 of it: 1e-9 leaves 1000x
-    # for other kernels and still catches a wrong or missed mode (relative gaps here >= 0.7).
+    # The backends' Rayleigh-Ritz polished eigenvalues were within 3e-12 of it on the Haswell,
+    # Prescott and Sandybridge kernels: 1e-9 leaves 300x and still catches a wrong or missed
+    # mode (relative gaps here >= 0.7).
     assert eigenvalues_enclosed(K, M, modes.eigenvalues, rtol=1e-9).all()
     for group in (slice(0, 3), slice(3, 6), slice(6, 9)):
         assert np.ptp(f[group]) <= 1e-9 * f[group].mean()
