@@ -41,9 +41,10 @@ def test_grid_includes_stop_when_on_grid():
 def test_every_position_matches_an_independent_dense_solve(paper, coarse):
     # Reference: the exact eigenvalues of the assembled pair at a few angles, enclosed by Sturm
     # counts in 50-digit arithmetic (modalink.validation.enclosure), independent of the solver.
-    # A dense eigh is no reference at 1e-9: its error, ~eps * lambda_max / lambda_i (1.2e-8
-    # here, lambda_max / lambda_1 ~ 5e7), was measured at 7e-10 and moves with the BLAS kernel;
-    # the sweep itself is within 1.4e-11. Frequencies within 1e-9 = eigenvalues within 2e-9.
+    # A dense eigh is no reference at 1e-9: its error, ~eps * lambda_max / lambda_i (1.0e-8 to
+    # 1.9e-8 at these angles, lambda_max / lambda_1 = 4.5e7..8.5e7), was measured at up to
+    # 7e-10 and moves with the BLAS kernel; the sweep itself is within 1.4e-11 (Haswell).
+    # Frequencies within 1e-9 = eigenvalues within 2e-9.
     for k in (0, 7, 19):
         mats = paper.at(math.radians(coarse.angles_deg[k])).matrices()
         lam = (2 * math.pi * np.asarray(coarse.sorted_frequencies_hz[k])) ** 2
