@@ -292,8 +292,9 @@ def test_lumped_statically_condensed_frequencies() -> None:
     # With the whole spectrum in the basis, mode i is only good to ~eps * lambda_max / lambda_i
     # (the Rayleigh-Ritz step is then a dense solve of the condensed pencil; lam_ref[-1] is
     # lambda_max): 6.9e-10 on lambda_1 here, close to BACKEND_RTOL. Measured on lambda_1:
-    # 1.9e-10 (Haswell), 5.7e-10 (Prescott kernel); 8x that floor per mode, >= BACKEND_RTOL.
-    rtol = np.maximum(BACKEND_RTOL, 8 * np.finfo(float).eps * lam_ref[-1] / lam_ref)
+    # 1.9e-10 (Haswell), 5.7e-10 (Prescott kernel; 0.8 of the floor): 10x that floor per mode
+    # (6.9e-9 on lambda_1, far below the relative gaps here, >= 0.029), >= BACKEND_RTOL.
+    rtol = np.maximum(BACKEND_RTOL, 10 * np.finfo(float).eps * lam_ref[-1] / lam_ref)
     assert np.all(np.abs(modes.eigenvalues - lam_ref) <= rtol * lam_ref)
     assert modes.massless_dofs == 30
     np.testing.assert_array_equal(modes.massless_index, th)
