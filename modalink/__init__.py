@@ -17,7 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 # ``modalink.kinematics`` is the subpackage, itself callable: ``modalink.kinematics(scene,
-# theta)`` is :func:`modalink.kinematics.kinematics` (INTERFACE §3), and
+# theta)`` is :func:`modalink.kinematics.kinematics` (docs/cli.md §3), and
 # ``modalink.kinematics.MechanismSolver`` is the solver class. No function shadows it here.
 import modalink.kinematics as kinematics
 from modalink.analyses import ModalAnalysis, ModelSummary, modal_analysis, summarize

@@ -1,6 +1,6 @@
-"""The public facade ``modalink`` (INTERFACE §3, the README's Python API) and one vocabulary.
+"""The public facade ``modalink`` (docs/cli.md §3, the README's Python API) and one vocabulary.
 
-References: INTERFACE §3 for the verbs and what they return; the README's Python API example
+References: docs/cli.md §3 for the verbs and what they return; the README's Python API example
 for the call forms (``scene.at()``, ``modalink.kinematics(scene, 1.0)``,
 ``modalink.sweep(scene, step_deg=...)``); ``modalink/vocabulary.py`` for the one definition
 of each shared name. No numerical tolerance here except where stated.
@@ -62,7 +62,7 @@ def test_kinematics_is_the_callable_subpackage() -> None:
     assert modalink.kinematics is kinematics_package
     assert isinstance(modalink.kinematics, types.ModuleType)
     assert modalink.kinematics.MechanismSolver.__name__ == "MechanismSolver"
-    # ... and calling it is the verb of INTERFACE §3, with the function's signature
+    # ... and calling it is the verb of docs/cli.md §3, with the function's signature
     assert callable(modalink.kinematics)
     assert inspect.signature(modalink.kinematics) == inspect.signature(
         kinematics_package.kinematics
@@ -121,7 +121,7 @@ def test_options_after_the_scene_are_keyword_only() -> None:
         (modalink.modal_analysis, ["scene"]),
         (modalink.simulate, ["scene", "path"]),  # the README's simulate(scene, "direct")
         (modalink.compare, ["scene"]),
-        (modalink.run, ["scene", "out_dir"]),  # INTERFACE §3: run(scene, out_dir)
+        (modalink.run, ["scene", "out_dir"]),  # docs/cli.md §3: run(scene, out_dir)
         (modalink.kinematics.kinematics, ["scene", "theta"]),
         (modalink.solve_modes, ["K", "M", "count"]),
     ]:
@@ -181,7 +181,7 @@ def test_run_is_analyses_then_report(tmp_path: Path) -> None:
 
 
 def test_vocabulary_values() -> None:
-    # the spelling of INTERFACE §1 (scene keys) and §2 (CLI choices)
+    # the spelling of docs/scene-format.md §1 (scene keys) and docs/cli.md §2 (CLI choices)
     assert vocabulary.SOLVERS == ("subspace", "arpack", "slepc", "dense")
     assert vocabulary.INTEGRATORS == ("newmark", "hht", "generalized-alpha", "central-difference")
     assert vocabulary.PATHS == ("direct", "modal")

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from modalink import load_scene
 from modalink.analyses.transient import simulate
@@ -34,6 +35,20 @@ def rel_error(a, b):
     )
 
 
+def round_off(scene):
+    """``eps * lambda_max / lambda_1`` of the scene's pencil at its start: the rounding floor.
+
+    Two backward-stable solutions of the same discrete equations (the modal path with every
+    mode and the direct path) differ by up to about eps times the condition of the problem,
+    ``lambda_max / lambda_1`` (Higham, *Accuracy and Stability of Numerical Algorithms*, §7.1),
+    by an amount that depends on the BLAS kernel: 5e5 on the frame (1.1e-10), 5e7 on the paper
+    linkage at theta = 0 (1.2e-8; 1.1e-8 at 12, 24 and 36 degrees).
+    """
+    mats = scene.at().matrices()
+    lam = scipy.linalg.eigh(mats.K.toarray(), mats.M.toarray(), eigvals_only=True)
+    return float(np.finfo(float).eps * lam[-1] / lam[0])
+
+
 @pytest.fixture(scope="module")
 def paper():
     return load_scene(PAPER)
@@ -58,7 +73,11 @@ def test_fixed_frame_modal_all_modes_equals_direct(frame):
     req = with_transient(frame, modal={"count": "all", "static_correction": False})
     modal = simulate(frame, "modal", request=req)
     assert modal.modes == 63
-    assert rel_error(modal, direct) < 1e-10
+    # rounding only: measured 1.8e-11..3.1e-11 over the Haswell, Sandybridge, Nehalem and
+    # Prescott kernels, <= 0.3 of the floor eps * lambda_max / lambda_1 (round_off); 8x the
+    # floor (8.9e-10) leaves 29x, and a basis truncated to 10 modes misses by 0.13 (measured,
+    # paper scene below)
+    assert rel_error(modal, direct) < 8 * round_off(frame)
     assert np.abs(direct.series["3.uz"]).max() > 0  # the step load moves the frame
 
 
@@ -77,7 +96,8 @@ def test_fixed_frame_modal_follows_the_chosen_integrator(frame, integrator, extr
     modal = simulate(frame, "modal", request=req_all)
     assert modal.integrator == integrator
     assert modal.parameters == direct.parameters
-    assert rel_error(modal, direct) < 1e-10
+    # rounding only: measured 2.1e-11..3.4e-11 over the four kernels, 8x the floor as above
+    assert rel_error(modal, direct) < 8 * round_off(frame)
     newmark = simulate(frame, "direct")
     assert rel_error(newmark, direct) > 1e-6  # and the integrator does matter here
 
@@ -89,7 +109,10 @@ def test_moving_linkage_modal_all_modes_equals_direct(paper):
     direct = simulate(paper, "direct", request=req)
     modal = simulate(paper, "modal", request=req)
     assert len(direct.time) == 13  # 0.1 rev = 36 deg = 12 steps of 3 deg
-    assert rel_error(modal, direct) < 1e-8
+    # rounding only: measured 2.3e-9 (Haswell) to 5.4e-9 (Nehalem kernel), up to 0.45 of the
+    # floor eps * lambda_max / lambda_1 = 1.2e-8 (round_off; the old 1e-8 was below it): 8x
+    # the floor leaves 18x
+    assert rel_error(modal, direct) < 8 * round_off(paper)
 
 
 @pytest.mark.slow
@@ -97,7 +120,10 @@ def test_moving_linkage_two_revolutions(paper):
     req = with_transient(paper, revolutions=2.0, modal={"count": "all"})
     direct = simulate(paper, "direct", request=req)
     modal = simulate(paper, "modal", request=req)
-    assert rel_error(modal, direct) < 1e-8
+    # rounding only: measured 3.7e-9 (Haswell); lambda_max / lambda_1 ranges over 4.1e7..1.0e8
+    # in the revolution (every 6 degrees), 0.8x..1.9x its theta = 0 value, so 8x round_off
+    # (9.5e-8) is >= 4x the floor at every angle and leaves 25x on the measured error
+    assert rel_error(modal, direct) < 8 * round_off(paper)
 
 
 def test_static_correction_beats_plain_truncation_tenfold():

@@ -3,7 +3,7 @@
 The scene layer (:mod:`modalink.scene`) reads and validates a scene file into plain frozen data
 (:class:`~modalink.scene.Scene`); it sits at the bottom of the layer order and cannot solve a
 mechanism or build a model. This module, one layer up, completes what ``modalink.load_scene``
-promises (INTERFACE §3):
+promises (docs/cli.md §3):
 
 * the mechanism's assembly and mobility check at θ0 (:func:`modalink.kinematics.check_assembly`)
   is run when the scene is loaded, so a scene whose mechanism does not assemble is refused with
@@ -89,7 +89,7 @@ def load_scene(path: str | Path) -> CheckedScene:
     Parameters
     ----------
     path
-        Path of a TOML scene file (INTERFACE §1).
+        Path of a TOML scene file (docs/scene-format.md §1).
 
     Returns
     -------

@@ -44,7 +44,7 @@ __all__ = [
 class _CallablePackage(types.ModuleType):
     """The package, callable: ``modalink.kinematics(scene, theta)`` is :func:`kinematics`.
 
-    INTERFACE §3 names the verb ``kinematics(scene, theta)``; making the package itself
+    docs/cli.md §3 names the verb ``kinematics(scene, theta)``; making the package itself
     callable keeps that call and ``modalink.kinematics.MechanismSolver`` both working, with no
     function shadowing the subpackage.
     """
