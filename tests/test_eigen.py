@@ -431,6 +431,19 @@ def test_warm_start_needs_fewer_iterations() -> None:
     assert warm.certificate.iterations <= 0.75 * cold.certificate.iterations
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_subspace_reaches_its_residual_target_on_slow_convergence(seed: int) -> None:
+    # the grid's double eigenvalues converge slowly but steadily; the iteration must not take
+    # that for rounding-level stagnation: its residual target is 1e-9 (subspace.py), and the
+    # grid's rounding floor (eps * lambda_max / lambda_1 ~ 1e-14) is far below it. With a
+    # 5-iteration stagnation rule seeds 1 and 3 stopped at 4.6e-9 and 9.3e-9 (Sandybridge kernel).
+    # The iteration measures the target through its product identity; the certificate's direct
+    # residual of the returned vectors was up to 1.3x that (seed 5, Sandybridge): bound 2e-9.
+    K, M = grid()
+    modes = solve_modes(K, M, 12, solver="subspace", seed=seed)
+    assert modes.certificate.max_relative_residual <= 2e-9
+
+
 def test_subspace_iteration_vectors() -> None:
     # Bathe, Finite Element Procedures (2014) §11.6: q = min(2p, p + 8)
     assert subspace_backend.iteration_vectors(3, 1000) == 6

@@ -52,7 +52,12 @@ OPTIONS: frozenset[str] = frozenset({"vectors", "residual_tolerance"})
 #: Iteration limit when ``max_iterations`` is None.
 DEFAULT_MAX_ITERATIONS = 500
 _DEFAULT_RESIDUAL_TOLERANCE = 1e-9
-_STAGNATION_ITERATIONS = 5
+#: Residuals that have not halved in this many iterations count as stagnant (the rounding
+#: limit). 5 was too few: on the 14 x 14 grid Laplacian (double eigenvalues, 12 modes) slow but
+#: steady convergence was cut off at residuals of 4.6e-9 and 9.3e-9 (Sandybridge kernel, seeds
+#: 1 and 3), just under the certificate's 1e-8; with 10 it reaches the 1e-9 target one
+#: iteration later.
+_STAGNATION_ITERATIONS = 10
 
 
 def iteration_vectors(count: int, finite_size: int) -> int:
