@@ -20,34 +20,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from modalink.exceptions import InputError
-from modalink.validation.inertia import sturm_count
+from modalink.validation.inertia import banded, sturm_count
 
 __all__ = ["banded", "eigenvalues_enclosed"]
-
-
-def banded(K: Any, M: Any) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """The pencil permuted symmetrically by reverse Cuthill-McKee (same eigenvalues).
-
-    Parameters
-    ----------
-    K, M
-        Square matrices of one size, dense or sparse.
-
-    Returns
-    -------
-    K, M
-        ``P K P^T`` and ``P M P^T`` as CSR matrices, with the entries of the input unchanged.
-    """
-    Ks, Ms = sp.csr_matrix(K), sp.csr_matrix(M)
-    if Ks.shape != Ms.shape or Ks.shape[0] != Ks.shape[1]:
-        raise InputError(f"K and M must be square of one size, got {Ks.shape} and {Ms.shape}")
-    pattern = (abs(Ks) + abs(Ms)).tocsr()
-    perm = reverse_cuthill_mckee(pattern, symmetric_mode=True)
-    return Ks[perm][:, perm].tocsr(), Ms[perm][:, perm].tocsr()
 
 
 def eigenvalues_enclosed(K: Any, M: Any, values: Any, rtol: float, atol: float = 0.0) -> np.ndarray:

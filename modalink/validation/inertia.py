@@ -35,10 +35,11 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from modalink.exceptions import InputError
 
-__all__ = ["DIGITS", "certified_eigenvalues", "sturm_count"]
+__all__ = ["DIGITS", "banded", "certified_eigenvalues", "sturm_count"]
 
 #: Significant decimal digits of the pivots (see the module docstring for why this suffices).
 DIGITS = 50
@@ -66,6 +67,27 @@ def _band(
             width = max(width, max(j - i for i, j in found))
         entries.append(found)
     return width, entries[0], entries[1]
+
+
+def banded(K: Any, M: Any) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """The pencil permuted symmetrically by reverse Cuthill-McKee (same eigenvalues).
+
+    Parameters
+    ----------
+    K, M
+        Square matrices of one size, dense or sparse.
+
+    Returns
+    -------
+    K, M
+        ``P K P^T`` and ``P M P^T`` as CSR matrices, with the entries of the input unchanged.
+    """
+    Ks, Ms = sp.csr_matrix(K), sp.csr_matrix(M)
+    if Ks.shape != Ms.shape or Ks.shape[0] != Ks.shape[1]:
+        raise InputError(f"K and M must be square of one size, got {Ks.shape} and {Ms.shape}")
+    pattern = (abs(Ks) + abs(Ms)).tocsr()
+    perm = reverse_cuthill_mckee(pattern, symmetric_mode=True)
+    return Ks[perm][:, perm].tocsr(), Ms[perm][:, perm].tocsr()
 
 
 class _Pencil:
@@ -155,7 +177,7 @@ def certified_eigenvalues(
         Midpoints of the proven brackets and their half-widths: eigenvalue ``i`` lies within
         ``halfwidths[i]`` of ``values[i]``.
     """
-    pencil = _Pencil(K, M)
+    pencil = _Pencil(*banded(K, M))  # the band sets the cost of every count
     est = np.asarray(estimates, dtype=float)
     if est.ndim != 1 or not np.all(np.isfinite(est)):
         raise InputError(f"estimates must be a finite 1-D array, got {estimates!r}")
