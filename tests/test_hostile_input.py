@@ -446,6 +446,25 @@ def test_negative_seed_is_exit_2(capsys):
     assert json.loads(cap.out)["exit"] == 2
 
 
+@pytest.mark.parametrize(
+    ("command", "option"),
+    [
+        ("compare", "--dt-factors"),
+        ("compare", "--duration"),
+        ("compare", "--revolutions"),
+        ("sweep", "--step-deg"),
+        ("modes", "--tolerance"),
+    ],
+)
+def test_non_positive_option_is_refused_by_name(capsys, command, option):
+    with pytest.raises(SystemExit) as info:
+        main([command, str(PAPER), option, "-1"])
+    assert info.value.code == 2
+    assert f"argument {option}: expected a number > 0, got '-1'" in one_line(
+        capsys.readouterr().err
+    )
+
+
 def test_scene_without_supports_names_file(capsys, tmp_path):
     text = re.sub(r"\[\[supports\]\]\nnode = \d+\nfixed = [^\n]+\n", "", FRAME.read_text())
     path = scene_file(tmp_path, text)

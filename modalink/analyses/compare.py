@@ -119,16 +119,20 @@ class CompareGrid:
 
     def __post_init__(self) -> None:
         if self.reference_factor < 1:
-            raise InputError(f"compare: reference_factor must be >= 1, got {self.reference_factor}")
+            raise InputError(
+                f"compare: grid.reference_factor must be >= 1, got {self.reference_factor!r}"
+            )
         for f in (*self.dt_factors, *self.modal_dt_factors):
             if not (math.isfinite(f) and f > 0):
-                raise InputError(f"compare: time-step factors must be positive, got {f!r}")
+                raise InputError(f"compare: grid.dt_factors must be positive, got {f!r}")
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
-            raise InputError(f"compare: duration must be positive, got {self.duration!r}")
+            raise InputError(f"compare: grid.duration must be positive, got {self.duration!r}")
         if self.revolutions is not None and not (
             math.isfinite(self.revolutions) and self.revolutions > 0
         ):
-            raise InputError(f"compare: revolutions must be positive, got {self.revolutions!r}")
+            raise InputError(
+                f"compare: grid.revolutions must be positive, got {self.revolutions!r}"
+            )
 
 
 @dataclass(frozen=True)

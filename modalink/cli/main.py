@@ -53,6 +53,13 @@ def _finite_float(text: str) -> float:
     return value
 
 
+def _positive_float(text: str) -> float:
+    value = _finite_float(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -276,7 +283,7 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="eigen-solver backend (default: the scene's, else subspace)",
     )
-    p.add_argument("--tolerance", type=_finite_float, default=None, help="relative tolerance")
+    p.add_argument("--tolerance", type=_positive_float, default=None, help="relative tolerance")
     p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
     p.add_argument("--seed", type=_seed, default=0, help="seed of the random start vectors")
     p.add_argument("--shapes", action="store_true", help="include mode shapes in the JSON")
@@ -295,7 +302,7 @@ def _parser() -> argparse.ArgumentParser:
     p = command("sweep", "natural frequencies per crank position (tracked by MAC)", _cmd_sweep)
     p.add_argument("--start-deg", type=_finite_float, default=None, help="first crank angle")
     p.add_argument("--stop-deg", type=_finite_float, default=None, help="last crank angle")
-    p.add_argument("--step-deg", type=_finite_float, default=None, help="angle step")
+    p.add_argument("--step-deg", type=_positive_float, default=None, help="angle step")
     p.add_argument("--count", type=_positive_int, default=None, help="number of tracked modes")
     p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
     p.add_argument("--cold", action="store_true", help="no warm start from the previous angle")
@@ -303,11 +310,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
     p = command("compare", "modal vs direct path: error norms against run time", _cmd_compare)
     p.add_argument(
-        "--duration", type=_finite_float, default=None,
+        "--duration", type=_positive_float, default=None,
         help="time span compared in s (default: the scene's; a mechanism: --revolutions)",
     )  # fmt: skip
     p.add_argument(
-        "--revolutions", type=_finite_float, default=None,
+        "--revolutions", type=_positive_float, default=None,
         help="crank revolutions compared on a mechanism (default 0.25)",
     )  # fmt: skip
     p.add_argument(
@@ -315,7 +322,7 @@ def _parser() -> argparse.ArgumentParser:
         help="mode counts of the modal runs, e.g. 5 10 20 all (default)",
     )  # fmt: skip
     p.add_argument(
-        "--dt-factors", type=_finite_float, nargs="+", default=None, metavar="F",
+        "--dt-factors", type=_positive_float, nargs="+", default=None, metavar="F",
         help="direct time steps as fractions of the scene's dt (default 1 0.5 2)",
     )  # fmt: skip
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
