@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -65,7 +66,13 @@ from modalink.vocabulary import FloatArray
 if TYPE_CHECKING:
     from modalink.kinematics import KinematicState
 
-__all__ = ["ParametricMatrices", "ParametricModel", "Pattern", "parametric_model"]
+__all__ = [
+    "ParametricDerivatives",
+    "ParametricMatrices",
+    "ParametricModel",
+    "Pattern",
+    "parametric_model",
+]
 
 IntArray = NDArray[np.int64]
 
@@ -80,6 +87,10 @@ _SELF_CHECK_TOL = 1e-10
 #: busy 2-core machine (measured: 23 ms against 1 ms for 8288 rows); smaller models run on
 #: one thread anyway (``simulate`` limits BLAS below ``SMALL_MODEL_DOFS``)
 _ONE_THREAD_ENTRIES = 100_000
+#: crank-angle step (rad) of the fallback's central differences of the assembled K and M: the
+#: truncation error (h²/6 of the third derivative, relative ~1e-9 for harmonics of θ) balances
+#: the kinematic closure residual (1e-13 L) divided by h
+_FALLBACK_STEP = 1e-4
 
 
 def _one_blas_thread(limit: bool) -> contextlib.AbstractContextManager[Any]:
@@ -172,6 +183,33 @@ class ParametricMatrices:
 
 
 @dataclass(frozen=True, eq=False)
+class ParametricDerivatives:
+    """dK/dθ and dM/dθ of one position (per radian of crank angle) on a fixed pattern.
+
+    Attributes
+    ----------
+    pattern
+        The sparsity pattern of the data (the model's for a parametrised model).
+    k_data, m_data
+        The entries of the symmetric dK/dθ and dM/dθ.
+    """
+
+    pattern: Pattern
+    k_data: FloatArray
+    m_data: FloatArray
+
+    @property
+    def K(self) -> sp.csr_matrix:
+        """dK/dθ as a CSR matrix ``(n, n)``."""
+        return self.pattern.csr(self.k_data)
+
+    @property
+    def M(self) -> sp.csr_matrix:
+        """dM/dθ as a CSR matrix ``(n, n)``."""
+        return self.pattern.csr(self.m_data)
+
+
+@dataclass(frozen=True, eq=False)
 class ParametricModel:
     """The elastic model of a mechanism at any position, from constant pieces (module docs).
 
@@ -255,6 +293,93 @@ class ParametricModel:
         R = self._load(state, t, m_vals, t_data)
         return ParametricMatrices(pattern=d["pattern"], k_data=kd, m_data=md, c_data=cd, R=R)
 
+    def derivatives(self, state: KinematicState) -> ParametricDerivatives:
+        """dK/dθ and dM/dθ at the position of ``state`` (per radian of crank angle).
+
+        The chain rule through the parametrisation: each body's ``dR_b/dθ = [w_b]× R_b`` with
+        ``w_b = ω_b / θ̇`` (the state's angular velocity per unit crank rate), so
+        ``d(R_b ⊗ R_b) = dR_b ⊗ R_b + R_b ⊗ dR_b``; and ``dT/dθ = Σ_j (ds_j/dθ) T_j`` from the
+        turning hinge axes (``[w_b]×`` of the axis) and the rigid-link offsets (the node
+        velocities per unit crank rate). The fallback model differentiates the assembled K
+        and M by central differences in θ (step ``1e-4`` rad, two more kinematic solves).
+
+        Parameters
+        ----------
+        state
+            The rigid kinematics of the position, with a nonzero crank rate ``omega`` (its
+            rates give the derivatives; solve it with ``omega=1.0`` when the drive has none).
+
+        Returns
+        -------
+        ParametricDerivatives
+            On the pattern of :meth:`at` for a parametrised model.
+
+        Raises
+        ------
+        InputError
+            If the state's crank rate is zero or the state is of another mechanism.
+        """
+        if state.omega == 0.0 or not math.isfinite(state.omega):
+            raise InputError(
+                f"{self.scene.file}: the derivatives in θ need a kinematic state with a nonzero "
+                f"crank rate, got omega = {state.omega!r}"
+            )
+        if not self.exact:
+            return _differenced(self.scene, state)
+        d = self._data
+        if state.layout.body_names != d["names"]:
+            raise InputError(
+                f"{self.scene.file}: the kinematic state's bodies {list(state.layout.body_names)} "
+                f"are not this mechanism's {list(d['names'])}"
+            )
+        nb = d["n_bodies"]
+        rot = np.empty((nb + 1, 3, 3))
+        rot[:nb] = state.rotations
+        rot[nb] = np.eye(3)
+        w = np.zeros((nb + 1, 3))
+        w[:nb] = np.asarray(state.angular_velocities) / state.omega
+        drot = np.einsum("bij,bjk->bik", _skew(w), rot)
+        kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(nb + 1, 9, 9)
+        dkron = (
+            np.einsum("bpa,bqc->bacpq", drot, rot) + np.einsum("bpa,bqc->bacpq", rot, drot)
+        ).reshape(nb + 1, 9, 9)
+        zeros = d["pm_zeros"]
+        with _one_blas_thread(d["n_blk"] >= _ONE_THREAD_ENTRIES):
+            k_parts = [np.zeros_like(k0) if b == nb else k0 @ dkron[b] for b, k0 in d["k_groups"]]
+            m_parts = [np.zeros_like(m0) if b == nb else m0 @ dkron[b] for b, m0 in d["m_groups"]]
+        dk_vals = np.concatenate([x.reshape(-1) for x in k_parts] + [zeros])
+        dm_vals = np.concatenate([x.reshape(-1) for x in m_parts] + [zeros])
+        dkd = d["p_const"] @ dk_vals
+        dmd = d["p_const"] @ dm_vals
+        var = d["var"]
+        if var is not None:
+            with _one_blas_thread(d["n_blk"] >= _ONE_THREAD_ENTRIES):
+                k_parts = [k0 if b == nb else k0 @ kron[b] for b, k0 in d["k_groups"]]
+                m_parts = [m0 if b == nb else m0 @ kron[b] for b, m0 in d["m_groups"]]
+            k_vals = np.concatenate([x.reshape(-1) for x in k_parts] + [zeros])
+            m_vals = np.concatenate([x.reshape(-1) for x in m_parts] + [d["pm_vals"]])
+            t_data = self._t_data(state, rot)
+            dt_data = self._dt_data(state, drot)
+            src, t1, t2, out = var
+            w0 = 0.5 * t_data[t1] * t_data[t2]
+            w1 = 0.5 * (dt_data[t1] * t_data[t2] + t_data[t1] * dt_data[t2])
+            nnz = dkd.shape[0]
+            dkd += np.bincount(out, w0 * dk_vals[src] + w1 * k_vals[src], minlength=nnz)
+            dmd += np.bincount(out, w0 * dm_vals[src] + w1 * m_vals[src], minlength=nnz)
+        return ParametricDerivatives(pattern=d["pattern"], k_data=dkd, m_data=dmd)
+
+    def _dt_data(self, state: KinematicState, drot: FloatArray) -> FloatArray:
+        """dT/dθ on T's pattern (zero where T does not move)."""
+        d = self._data
+        if d["t_lin"] is None:
+            return np.zeros_like(d["t0"])
+        daxes = np.einsum("hij,hj->hi", drot[d["hinge_frame"]], d["hinge_axis0"])
+        v = np.asarray(state.velocities) / state.omega
+        doffsets = v[d["link_slave"]] - v[d["link_master"]]
+        ds = np.concatenate([daxes.ravel(), doffsets.ravel()])
+        out: FloatArray = d["t_lin"] @ ds
+        return out
+
     def _t_data(self, state: KinematicState, rot: FloatArray) -> FloatArray:
         d = self._data
         if d["t_lin"] is None:
@@ -306,6 +431,38 @@ def _assembled(scene: Scene, state: KinematicState, t: float) -> ParametricMatri
         c_data=data[2] if mats.C is not None else None,
         R=config.load_vector(mats, t),
     )
+
+
+def _differenced(scene: Scene, state: KinematicState) -> ParametricDerivatives:
+    """dK/dθ, dM/dθ of the per-position assembly by central differences (the fallback)."""
+    from modalink.kinematics import MechanismSolver
+
+    solver = MechanismSolver(scene)
+    h = _FALLBACK_STEP
+    mats = []
+    for theta in (state.theta + h, state.theta - h):
+        near = solver.solve(theta, state, omega=state.omega, epsilon=state.epsilon)
+        config = configure(scene, near.theta, kinematic_state=near)
+        mats.append(config.matrices(check=False))
+    plus, minus = mats
+    union = _union_pattern([plus.K, minus.K, plus.M, minus.M])
+    dk = (_on_pattern(plus.K, union) - _on_pattern(minus.K, union)) / (2.0 * h)
+    dm = (_on_pattern(plus.M, union) - _on_pattern(minus.M, union)) / (2.0 * h)
+    return ParametricDerivatives(
+        pattern=_pattern(union.indices, union.indptr, plus.n), k_data=dk, m_data=dm
+    )
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    """Cross-product matrices ``[v]×`` of vectors ``(..., 3)``."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
 
 
 def _expand(starts: IntArray, counts: IntArray) -> tuple[IntArray, IntArray]:
