@@ -16,13 +16,21 @@ from modalink.analyses._entry import (
     require_number,
     require_scene,
 )
+from modalink.analyses.slopes import frequency_slopes
 from modalink.assembly.configuration import configure
+from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import SceneError
 from modalink.limits import check_limit
 from modalink.scene.types import DOF_NAMES, Scene
 from modalink.solvers.eigen import Modes, solve_modes
 from modalink.solvers.eigen.interface import DENSE_ARRAYS
-from modalink.vocabulary import DEFAULT_MODE_COUNT, DEFAULT_SEED, DEFAULT_SOLVER, SOLVERS
+from modalink.vocabulary import (
+    DEFAULT_MODE_COUNT,
+    DEFAULT_SEED,
+    DEFAULT_SOLVER,
+    SOLVERS,
+    frozen,
+)
 
 __all__ = ["ModalAnalysis", "modal_analysis"]
 
@@ -43,6 +51,10 @@ class ModalAnalysis:
         Crank angle (rad) or ``None`` for a fixed structure.
     assumptions
         The modelling assumptions in words.
+    slopes_hz_per_deg
+        For a mechanism, df/dθ of each mode (Hz per degree of crank angle) from the
+        derivatives of K(θ) and M(θ) (:mod:`modalink.analyses.slopes`); ``None`` for a fixed
+        structure.
     """
 
     modes: Modes
@@ -50,12 +62,15 @@ class ModalAnalysis:
     node_shapes: NDArray[np.float64]
     theta: float | None
     assumptions: str
+    slopes_hz_per_deg: NDArray[np.float64] | None = None
 
     def to_json(self, include_shapes: bool = False) -> dict[str, Any]:
         """The ``modalink modes --json`` document (docs/cli.md §2.1)."""
         doc = self.modes.to_json(include_shapes=False)
         doc["angle_deg"] = None if self.theta is None else math.degrees(self.theta)
         doc["assumptions"] = self.assumptions
+        if self.slopes_hz_per_deg is not None:
+            doc["slopes_hz_per_deg"] = self.slopes_hz_per_deg.tolist()
         if include_shapes:
             doc["shapes"] = {
                 str(int(nid)): {
@@ -72,10 +87,14 @@ class ModalAnalysis:
         where = "" if self.theta is None else f" at crank angle {math.degrees(self.theta):g} deg"
         lines = [
             f"{len(m.eigenvalues)} modes{where} ({m.solver}; {self.assumptions})",
-            f"  {'mode':>4}  {'frequency (Hz)':>16}  {'rel. residual':>13}",
+            f"  {'mode':>4}  {'frequency (Hz)':>16}  {'rel. residual':>13}"
+            + ("" if self.slopes_hz_per_deg is None else f"  {'df/dθ (Hz/deg)':>15}"),
         ]
         for k, (f, r) in enumerate(zip(m.frequencies_hz, c.relative_residuals, strict=True)):
-            lines.append(f"  {k + 1:>4}  {f:>16.6f}  {r:>13.2e}")
+            slope = (
+                "" if self.slopes_hz_per_deg is None else f"  {self.slopes_hz_per_deg[k]:>15.6g}"
+            )
+            lines.append(f"  {k + 1:>4}  {f:>16.6f}  {r:>13.2e}{slope}")
         lines.append(
             f"  certificate: max residual {c.max_relative_residual:.2e}, "
             f"M-orthogonality {c.max_orthogonality_error:.2e}, Sturm count {c.sturm_count} "
@@ -113,7 +132,14 @@ def modal_analysis(
     seed = require_int(fn, "seed", seed, minimum=0)
     if theta is not None:
         theta = require_number(fn, "theta", theta)
-    config = configure(scene, theta)
+    state = None
+    if scene.mechanism is not None:
+        from modalink.kinematics import MechanismSolver
+
+        # rates per unit crank rate: the angular velocities are then dR_b/dθ (the slopes)
+        angle = scene.mechanism.drive.theta0 if theta is None else theta
+        state = MechanismSolver(scene).solve(angle, omega=1.0, epsilon=0.0)
+    config = configure(scene, theta, kinematic_state=state)
     mats = config.matrices(check=True)
     finite = mats.n - mats.massless_dofs
     if count > finite:
@@ -140,6 +166,11 @@ def modal_analysis(
             tolerance=tolerance,
             seed=seed,
         )
+    slopes = None
+    if state is not None:
+        with in_scene(scene, "analysis.modes"):
+            deriv = parametric_model(scene).derivatives(state)
+        slopes = frozen(frequency_slopes(modes.eigenvalues, modes.shapes, deriv.K, deriv.M))
     n_nodes = config.mesh.n_nodes
     u = np.asarray(mats.T @ modes.shapes)[: 6 * n_nodes]  # (6N, count)
     node_shapes = u.T.reshape(len(modes.eigenvalues), n_nodes, 6)
@@ -150,4 +181,5 @@ def modal_analysis(
         node_shapes=node_shapes,
         theta=config.theta,
         assumptions=scene.model.describe(),
+        slopes_hz_per_deg=slopes,
     )

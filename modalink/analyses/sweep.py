@@ -1,9 +1,12 @@
 """``[analysis.sweep]``: natural frequencies per crank position, each curve one physical mode.
 
-At every crank angle the kinematics is solved, the elastic model rebuilt at that configuration
-and its lowest modes computed (subspace iteration warm-started from the previous position's
-modes by default). Curves are *tracked*: the modes of neighbouring positions are matched by the
-mass-weighted MAC (an optimal assignment), so a curve follows one mode shape through crossings.
+At every crank angle the kinematics is solved, the elastic model evaluated at that
+configuration (the parametric model of :mod:`modalink.assembly.parametric`, built once) and its
+lowest modes computed (subspace iteration warm-started from the previous position's modes by
+default), with the slopes df/dθ of the modes from the derivatives of K(θ) and M(θ)
+(:mod:`modalink.analyses.slopes`). Curves are *tracked*: the modes of neighbouring positions
+are matched by the mass-weighted MAC (an optimal assignment), so a curve follows one mode shape
+through crossings.
 
 Events between tracked curves ``a`` and ``b``:
 
@@ -18,9 +21,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import scipy.optimize
@@ -33,7 +36,9 @@ from modalink.analyses._entry import (
     require_number,
     require_scene,
 )
+from modalink.analyses.slopes import frequency_slopes
 from modalink.assembly.configuration import configure
+from modalink.assembly.parametric import ParametricModel, parametric_model
 from modalink.exceptions import InputError, SceneError
 from modalink.limits import check_limit
 from modalink.scene.types import Scene
@@ -47,6 +52,9 @@ from modalink.vocabulary import (
     SolverName,
     frozen,
 )
+
+if TYPE_CHECKING:
+    from modalink.kinematics import KinematicState
 
 __all__ = ["CROSSING_MAC", "VEERING_GAP", "VEERING_MAC", "SweepEvent", "SweepResult", "sweep"]
 
@@ -98,10 +106,19 @@ class SweepResult:
         the first).
     events
         Crossings and veerings.
+    slopes_hz_per_deg
+        ``(n, count)`` df/dθ of each tracked curve (Hz per degree), from the derivatives of
+        K(θ) and M(θ) at the position (:mod:`modalink.analyses.slopes`), not from differences
+        between positions.
     iterations
         ``(n,)`` eigen-solver iterations per angle.
     eigen_seconds
         ``(n,)`` seconds of the eigen-solve per angle (backend and certificate).
+    model_seconds
+        ``(n,)`` seconds of K, M and their θ-derivatives per angle (the parametric model) and
+        of the slopes.
+    kinematics_seconds
+        ``(n,)`` seconds of the rigid kinematics per angle.
     max_residual
         ``(n,)`` the largest relative residual per angle.
     sturm_ok
@@ -118,8 +135,11 @@ class SweepResult:
     track_order: NDArray[np.int64]
     track_mac: NDArray[np.float64]
     events: tuple[SweepEvent, ...]
+    slopes_hz_per_deg: NDArray[np.float64]
     iterations: NDArray[np.int64]
     eigen_seconds: NDArray[np.float64]
+    model_seconds: NDArray[np.float64]
+    kinematics_seconds: NDArray[np.float64]
     max_residual: NDArray[np.float64]
     sturm_ok: NDArray[np.bool_]
     seconds: float
@@ -137,6 +157,7 @@ class SweepResult:
         return {
             "angles_deg": self.angles_deg.tolist(),
             "frequencies_hz": self.frequencies_hz.tolist(),
+            "slopes_hz_per_deg": self.slopes_hz_per_deg.tolist(),
             "tracked": True,
             "seconds": self.seconds,
             "sorted_frequencies_hz": self.sorted_frequencies_hz.tolist(),
@@ -146,6 +167,8 @@ class SweepResult:
             "iterations": self.iterations.tolist(),
             "total_iterations": int(self.iterations.sum()),
             "eigen_seconds": self.eigen_seconds.tolist(),
+            "model_seconds": self.model_seconds.tolist(),
+            "kinematics_seconds": self.kinematics_seconds.tolist(),
             "max_relative_residual": float(self.max_residual.max()),
             "sturm_ok": bool(self.sturm_ok.all()),
             "solver": self.solver,
@@ -154,11 +177,17 @@ class SweepResult:
         }
 
     def extremes(self) -> list[dict[str, float]]:
-        """Per tracked curve: its minimum and maximum and the angles where they occur."""
+        """Per tracked curve: its minimum and maximum, its steepest slope, and where they occur.
+
+        ``steepest_hz_per_deg`` is the slope of largest magnitude (with its sign) among the
+        positions, ``steepest_angle_deg`` its angle.
+        """
         out = []
         for j in range(self.count):
             f = self.frequencies_hz[:, j]
             lo, hi = int(np.nanargmin(f)), int(np.nanargmax(f))
+            s = self.slopes_hz_per_deg[:, j]
+            st = int(np.nanargmax(np.abs(s))) if np.isfinite(s).any() else 0
             out.append(
                 {
                     "mode": j + 1,
@@ -166,6 +195,8 @@ class SweepResult:
                     "min_angle_deg": float(self.angles_deg[lo]),
                     "max_hz": float(f[hi]),
                     "max_angle_deg": float(self.angles_deg[hi]),
+                    "steepest_hz_per_deg": float(s[st]),
+                    "steepest_angle_deg": float(self.angles_deg[st]),
                 }
             )
         return out
@@ -297,17 +328,32 @@ def sweep(
     guard = min(4, count)
     from modalink.kinematics import MechanismSolver
 
-    states = MechanismSolver(scene).sweep(np.radians(angles))
+    # rates per unit crank rate (θ̇ = 1): K and M depend on the positions only, and the
+    # angular velocities are then dR_b/dθ for the derivatives of K(θ), M(θ)
+    states = MechanismSolver(scene).sweep(np.radians(angles), omega=1.0, epsilon=0.0)
     with small_model_threads(n_free), in_scene(scene, "analysis.sweep"):
+        model = parametric_model(scene)
         return _sweep_loop(
-            scene, angles, states, count, guard, solver, warm_start, tolerance, rng, progress, t0
+            scene,
+            model,
+            angles,
+            states,
+            count,
+            guard,
+            solver,
+            warm_start,
+            tolerance,
+            rng,
+            progress,
+            t0,
         )
 
 
 def _sweep_loop(
     scene: Scene,
+    model: ParametricModel,
     angles: NDArray[np.float64],
-    states: Any,
+    states: Iterator[KinematicState],
     count: int,
     guard: int,
     solver: SolverName,
@@ -320,43 +366,55 @@ def _sweep_loop(
     n_ang = len(angles)
     tracked = np.full((n_ang, count), np.nan)
     sorted_f = np.full((n_ang, count), np.nan)
+    slopes = np.full((n_ang, count), np.nan)
     track_mac = np.ones(n_ang)
     order = np.zeros((n_ang, count), dtype=np.int64)
     iterations = np.zeros(n_ang, dtype=np.int64)
     eigen_seconds = np.zeros(n_ang)
+    model_seconds = np.zeros(n_ang)
+    kin_seconds = np.zeros(n_ang)
     max_res = np.zeros(n_ang)
     sturm = np.zeros(n_ang, dtype=bool)
     track_index = np.arange(count)  # current sorted index of each tracked curve
     prev_shapes: NDArray[np.float64] | None = None
     history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
-    for k, (angle, state) in enumerate(zip(angles, states, strict=False)):
-        config = configure(scene, math.radians(float(angle)), state)
-        mats = config.matrices(check=(k == 0))
-        finite = mats.n - mats.massless_dofs
+    finite = 0
+    for k in range(n_ang):
+        tk = time.perf_counter()
+        state = next(states)
+        tm = time.perf_counter()
+        kin_seconds[k] = tm - tk
+        if k == 0:
+            # the model's checks once (massless DOFs do not change when the bodies turn)
+            first = configure(scene, math.radians(float(angles[0])), state)
+            checked = first.matrices(check=True)
+            finite = checked.n - checked.massless_dofs
+            tm = time.perf_counter()
+        mats = model.at(state)
+        K, M = mats.K, mats.M
         p = min(count + guard, finite)
         if p < count:
             raise InputError(
                 f"{scene.file}: count {count} exceeds the {finite} finite modes of the model"
             )
+        te = time.perf_counter()
+        model_seconds[k] = te - tm
         start = prev_shapes if (warm_start and prev_shapes is not None) else None
-        modes = solve_modes(
-            mats.K,
-            mats.M,
-            p,
-            solver=solver,
-            tolerance=tolerance,
-            start=start,
-            seed=rng,
-        )
+        modes = solve_modes(K, M, p, solver=solver, tolerance=tolerance, start=start, seed=rng)
+        td = time.perf_counter()
         shapes = np.asarray(modes.shapes)
+        deriv = model.derivatives(state)
+        slope = frequency_slopes(modes.eigenvalues, shapes, deriv.K, deriv.M)
+        model_seconds[k] += time.perf_counter() - td
         if prev_shapes is not None:
-            m = mac(history[-1], shapes, mats.M)  # (count, p)
+            m = mac(history[-1], shapes, M)  # (count, p)
             rows, cols = scipy.optimize.linear_sum_assignment(-m)
             track_index = cols[np.argsort(rows)]
             track_mac[k] = float(m[np.arange(count), track_index].min())
         freqs = np.asarray(modes.frequencies_hz)
         order[k] = track_index
         tracked[k] = freqs[track_index]
+        slopes[k] = slope[track_index]
         sorted_f[k] = freqs[:count]
         history.append(shapes[:, track_index])
         prev_shapes = shapes
@@ -376,8 +434,11 @@ def _sweep_loop(
         track_order=frozen(order, dtype=np.int64),
         track_mac=frozen(track_mac),
         events=events,
+        slopes_hz_per_deg=frozen(slopes),
         iterations=frozen(iterations, dtype=np.int64),
         eigen_seconds=frozen(eigen_seconds),
+        model_seconds=frozen(model_seconds),
+        kinematics_seconds=frozen(kin_seconds),
         max_residual=frozen(max_res),
         sturm_ok=frozen(sturm, dtype=bool),
         seconds=time.perf_counter() - t0,

@@ -12,12 +12,16 @@ __all__ = ["plot_sweep", "sweep_csv", "sweep_markdown", "write_sweep"]
 
 
 def sweep_csv(result: SweepResult) -> str:
-    """One row per angle: the angle and the tracked frequencies."""
+    """One row per angle: the angle, the tracked frequencies, then their slopes df/dθ."""
     buf = io.StringIO()
     buf.write(f"# {result.assumptions}\n")
-    buf.write("angle_deg," + ",".join(f"mode{j + 1}_hz" for j in range(result.count)) + "\n")
-    for a, row in zip(result.angles_deg, result.frequencies_hz, strict=True):
-        buf.write(f"{a:.10g}," + ",".join(f"{v:.10g}" for v in row) + "\n")
+    names = [f"mode{j + 1}_hz" for j in range(result.count)]
+    names += [f"mode{j + 1}_slope_hz_per_deg" for j in range(result.count)]
+    buf.write("angle_deg," + ",".join(names) + "\n")
+    for a, row, slope in zip(
+        result.angles_deg, result.frequencies_hz, result.slopes_hz_per_deg, strict=True
+    ):
+        buf.write(f"{a:.10g}," + ",".join(f"{v:.10g}" for v in (*row, *slope)) + "\n")
     return buf.getvalue()
 
 
@@ -36,14 +40,19 @@ def sweep_markdown(result: SweepResult, title: str = "") -> str:
         f"Certificates: max relative residual {result.max_residual.max():.2e}, Sturm checks "
         f"{'all passed' if result.sturm_ok.all() else 'FAILED at some positions'}.",
         "",
-        "| mode | min (Hz) | at θ (°) | max (Hz) | at θ (°) | variation |",
-        "|---:|---:|---:|---:|---:|---:|",
+        "The steepest slope of each curve is df/dθ from the derivatives of K(θ) and M(θ) at "
+        "the computed positions.",
+        "",
+        "| mode | min (Hz) | at θ (°) | max (Hz) | at θ (°) | variation "
+        "| steepest (Hz/°) | at θ (°) |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for e in result.extremes():
         var = (e["max_hz"] - e["min_hz"]) / e["min_hz"]
         lines.append(
             f"| {e['mode']} | {e['min_hz']:.4f} | {e['min_angle_deg']:g} | {e['max_hz']:.4f} | "
-            f"{e['max_angle_deg']:g} | {100 * var:.2f} % |"
+            f"{e['max_angle_deg']:g} | {100 * var:.2f} % | {e['steepest_hz_per_deg']:+.4g} | "
+            f"{e['steepest_angle_deg']:g} |"
         )
     lines.append("")
     if result.events:
