@@ -377,6 +377,7 @@ def _sweep_loop(
     sturm = np.zeros(n_ang, dtype=bool)
     track_index = np.arange(count)  # current sorted index of each tracked curve
     prev_shapes: NDArray[np.float64] | None = None
+    older_shapes: NDArray[np.float64] | None = None
     history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
     finite = 0
     for k in range(n_ang):
@@ -399,7 +400,9 @@ def _sweep_loop(
             )
         te = time.perf_counter()
         model_seconds[k] = te - tm
-        start = prev_shapes if (warm_start and prev_shapes is not None) else None
+        start = None
+        if warm_start and prev_shapes is not None:
+            start = _predicted_start(prev_shapes, older_shapes, M)
         modes = solve_modes(K, M, p, solver=solver, tolerance=tolerance, start=start, seed=rng)
         td = time.perf_counter()
         shapes = np.asarray(modes.shapes)
@@ -417,7 +420,7 @@ def _sweep_loop(
         slopes[k] = slope[track_index]
         sorted_f[k] = freqs[:count]
         history.append(shapes[:, track_index])
-        prev_shapes = shapes
+        older_shapes, prev_shapes = prev_shapes, shapes
         cert = modes.certificate
         iterations[k] = cert.iterations
         eigen_seconds[k] = cert.seconds + cert.certify_seconds
@@ -446,6 +449,29 @@ def _sweep_loop(
         warm_start=warm_start,
         assumptions=f"{scene.model.describe()}; {scene.damping.describe()}",
     )
+
+
+def _predicted_start(
+    prev: NDArray[np.float64], older: NDArray[np.float64] | None, M: Any
+) -> NDArray[np.float64]:
+    """Start vectors of the next position's iteration: the secant predictor of each mode.
+
+    Each of the previous position's modes ``a`` is matched (optimal assignment on the
+    mass-weighted MAC) with a mode ``b`` of the position before; where they are one mode
+    (MAC ≥ ``CROSSING_MAC``) the start is ``2a − b`` (``b`` signed like ``a``): the shape
+    extrapolated to the next position (an error O(Δθ²) instead of O(Δθ)); elsewhere ``a``.
+    The subspace iteration converges from any start, so a poor prediction costs iterations,
+    never accuracy (every solution is certified).
+    """
+    if older is None or older.shape != prev.shape:
+        return prev
+    cross = prev.T @ np.asarray(M @ older)  # (p, p): a_iᵀ M b_j, M-normalised shapes
+    rows, cols = scipy.optimize.linear_sum_assignment(-np.abs(cross))
+    c = cross[rows, cols]
+    out = prev.copy()
+    same = c**2 >= CROSSING_MAC
+    out[:, rows[same]] = 2.0 * prev[:, rows[same]] - older[:, cols[same]] * np.sign(c[same])
+    return out
 
 
 def _events(
