@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg
+from threadpoolctl import threadpool_limits
 
 from modalink.analyses import sweep as sweep_module
 from modalink.analyses.modes import modal_analysis
@@ -132,6 +133,11 @@ def _low_modes(K: np.ndarray, M: np.ndarray, p: int) -> tuple[np.ndarray, np.nda
 def test_slopes_equal_central_differences_of_the_frequencies(name: str) -> None:
     """At 24 positions, every mode separated from its neighbours by 1 % (the issue's
     acceptance: 1e-5 relative, see the module docstring for the small absolute term)."""
+    with threadpool_limits(limits=1, user_api="blas"):  # small dense solves: one thread
+        _check_slopes(name)
+
+
+def _check_slopes(name: str) -> None:
     scene = _scenes()[name]
     model = parametric_model(scene)
     kin = MechanismSolver(scene, SolverOptions(tolerance=CLOSURE))

@@ -207,12 +207,14 @@ class SweepResult:
             f"{len(self.angles_deg)} crank positions "
             f"{self.angles_deg[0]:g}..{self.angles_deg[-1]:g} deg, {self.count} tracked modes "
             f"({self.solver}{', warm start' if self.warm_start else ''}; {self.assumptions})",
-            f"  {'mode':>4}  {'min (Hz)':>12} {'at deg':>7}  {'max (Hz)':>12} {'at deg':>7}",
+            f"  {'mode':>4}  {'min (Hz)':>12} {'at deg':>7}  {'max (Hz)':>12} {'at deg':>7}  "
+            f"{'steepest (Hz/deg)':>17} {'at deg':>7}",
         ]
         for e in self.extremes():
             lines.append(
                 f"  {e['mode']:>4}  {e['min_hz']:>12.4f} {e['min_angle_deg']:>7g}  "
-                f"{e['max_hz']:>12.4f} {e['max_angle_deg']:>7g}"
+                f"{e['max_hz']:>12.4f} {e['max_angle_deg']:>7g}  "
+                f"{e['steepest_hz_per_deg']:>+17.4g} {e['steepest_angle_deg']:>7g}"
             )
         for ev in self.events:
             lines.append(
@@ -392,7 +394,11 @@ def _sweep_loop(
             finite = checked.n - checked.massless_dofs
             tm = time.perf_counter()
         mats = model.at(state)
-        K, M = mats.K, mats.M
+        # without the pattern's explicit zeros (entries that vanish at this position): they
+        # mislead SuperLU's pivoting (10x the fill at 1e4 DOFs, solvers.time.varying._factor)
+        K, M = mats.K.copy(), mats.M.copy()
+        K.eliminate_zeros()
+        M.eliminate_zeros()
         p = min(count + guard, finite)
         if p < count:
             raise InputError(
