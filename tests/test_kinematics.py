@@ -620,3 +620,63 @@ def test_bundled_paper_scene_moves_like_the_test_copy(paper_solver):
         close(theirs.positions, ours.positions, 1e-13)
         close(theirs.velocities, ours.velocities, 1e-12)
         close(theirs.accelerations, ours.accelerations, 1e-12)
+
+
+# ------------------------------------------------------------------ the quick Newton per step
+
+
+@pytest.mark.parametrize("name", ["paper_mechanism", "fourbar", "slider_crank"])
+def test_quick_newton_equals_the_full_newton_step_by_step(name):
+    """The quick Newton (one factorization for the corrections, no SVD) against the full one.
+
+    Reference: the same solver with ``SolverOptions(quick=False)``, the full Newton of every
+    step as before (pivoted QR per iteration, SVD per position). Both converge to rounding, so
+    node positions, velocities and accelerations agree to 1e-12 of their peak (observed
+    ~2e-14); the conditioning (computed lazily by the quick one) to 1e-12 relative.
+    """
+    scene = load_scene(SCENES / f"{name}.toml")
+    quick = MechanismSolver(scene)
+    full = MechanismSolver(scene, SolverOptions(quick=False))
+    assert quick.options.quick
+    dt = math.radians(3.0) / abs(quick.drive.omega)  # 3-degree steps, as a transient's
+    a = b = None
+    peaks = np.zeros(3)
+    worst = np.zeros(3)
+    for step in range(1, 241):  # two revolutions
+        a = quick.at_time(step * dt, a)
+        b = full.at_time(step * dt, b)
+        for k, (x, y) in enumerate(
+            ((a.positions, b.positions), (a.velocities, b.velocities),
+             (a.accelerations, b.accelerations))
+        ):  # fmt: skip
+            worst[k] = max(worst[k], float(np.max(np.abs(x - y))))
+            peaks[k] = max(peaks[k], float(np.max(np.abs(y))))
+        if step % 40 == 0:
+            assert a.condition == pytest.approx(b.condition, rel=1e-12)
+            assert a.sigma_min == pytest.approx(b.sigma_min, rel=1e-12)
+    assert np.all(worst <= 1e-12 * peaks), (worst, peaks)
+
+
+def test_quick_step_computes_no_singular_values(paper_solver):
+    """A well-conditioned step decides its conditioning by the cheap screen, without an SVD."""
+    state = paper_solver.solve(math.radians(3.0), previous=paper_solver.solve(0.0))
+    point = paper_solver._points[state]
+    assert "sigma" not in point.__dict__  # functools.cached_property not filled
+    assert 1.0 < state.condition < 100.0  # docs/paper-model.md §2 (as above); now computed
+    assert "sigma" in point.__dict__
+
+
+def test_quick_newton_falls_back_near_a_toggle():
+    """Near the parallelogram's change point the screen defers to the SVD: same warning."""
+    scene = load_scene(SCENES / "parallelogram.toml")
+    quick = MechanismSolver(scene)
+    full = MechanismSolver(scene, SolverOptions(quick=False))
+    with pytest.warns(NearSingularWarning):
+        a = quick.solve(math.pi - 1e-6)
+    with pytest.warns(NearSingularWarning):
+        b = full.solve(math.pi - 1e-6)
+    # Both converge to rounding, but here the position is determined only to ~condition x eps
+    # = 7e6 x 1.1e-16 ~ 1e-9 along the singular direction, and sigma_min (~1e-6, proportional
+    # to the distance from the change point) moves by that: ~1e-3 relative at most.
+    assert a.condition == pytest.approx(b.condition, rel=1e-3)
+    close(a.positions, b.positions, 1e-8)

@@ -12,6 +12,16 @@ change exceeds ``max_predicted_change`` or when Newton moves farther than ``max_
 from the prediction (a jump to another branch). A step below ``min_step`` means the position
 cannot be reached: the drive is at or past a toggle position.
 
+Each step first tries the quick Newton (``SolverOptions.quick``, what a transient's steps of a
+few degrees use): the Jacobian at the prediction is factored once (QR without pivoting) and
+reused by every correction until one is at the round-off level (so the position is converged
+to rounding, as the full Newton's), then the Jacobian at the converged position is factored
+for the rates. Conditioning is screened by LAPACK's O(n²) condition estimate of the
+triangular factor; the singular values are computed only when the screen cannot rule out the
+warning or singular thresholds, or when asked for (``KinematicState.sigma_min``,
+``condition``). A rank-deficient factor, a correction that does not shrink or too many
+iterations fall back to the full Newton of the step, below.
+
 Redundant constraints (a planar loop written in 3-D gives more equations than unknowns) are
 handled by rank-revealing least squares: QR with column pivoting (LAPACK ``dgeqp3``) of the
 scaled Jacobian (rows: lengths divided by the characteristic length L; columns: translations
@@ -49,6 +59,7 @@ or use :meth:`MechanismSolver.at_time`, for anything else.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 import weakref
@@ -68,6 +79,10 @@ from modalink.vocabulary import FloatArray
 __all__ = ["MechanismSolver", "NearSingularWarning", "SolverOptions", "kinematics"]
 
 _TURN = 2.0 * math.pi
+
+#: A Newton correction this small (scaled coordinates) is at the round-off level of
+#: coordinates of order one: after it the position is converged to rounding.
+_ROUND_OFF = 1e-14
 
 
 class NearSingularWarning(RuntimeWarning):
@@ -108,6 +123,13 @@ class SolverOptions:
     period_tolerance
         Largest scaled difference of the coordinates after one full turn for the configuration
         to count as 2π-periodic.
+    quick
+        Take each continuation step by the quick Newton (one Jacobian factorization for the
+        corrections, one at the converged position for the rates, no SVD; see the module
+        docstring), falling back to the full Newton when it misbehaves. ``False``: every step
+        by the full Newton (pivoted QR per iteration, SVD per position), as before.
+    quick_iterations
+        Corrections of the quick Newton before it gives up (and falls back).
     """
 
     max_step: float = math.radians(10.0)
@@ -122,18 +144,43 @@ class SolverOptions:
     max_steps: int = 100_000
     max_turns: int = 8
     period_tolerance: float = 1e-8
+    quick: bool = True
+    quick_iterations: int = 8
+
+
+#: Safety factor of the conditioning screen (:meth:`_Point.condition_at_least`) on LAPACK's
+#: 1-norm condition estimate, which is a lower bound and in practice within a factor of 3
+#: of the true 1-norm condition (Higham, *Accuracy and Stability of Numerical Algorithms*,
+#: 2nd ed., §15.3).
+_SCREEN_SAFETY = 10.0
 
 
 @dataclass(frozen=True, eq=False)
 class _Point:
-    """A converged position, the singular values of its Jacobian and q' = dq/dθ, q''."""
+    """A converged position, its Jacobian's triangular factor and q' = dq/dθ, q''.
+
+    ``factor`` is the triangular factor of a QR factorization of the scaled Jacobian (its
+    singular values are the Jacobian's); ``rcond1`` LAPACK's estimate of its reciprocal
+    1-norm condition number (``dtrcon``, O(n²)). The singular values are computed only when
+    asked for (:attr:`sigma`), which the conditioning screen avoids in well-conditioned
+    positions.
+    """
 
     theta: float
     p: FloatArray
     R: FloatArray
-    sigma: FloatArray
+    factor: FloatArray
+    rcond1: float
     t1: FloatArray
     t2: FloatArray
+
+    @functools.cached_property
+    def sigma(self) -> FloatArray:
+        """Singular values of the scaled Jacobian, descending (one SVD, on first use)."""
+        _, sigma, _, info = lapack.dgesdd(self.factor, compute_uv=0)
+        assert info == 0, f"dgesdd failed (info = {info})"
+        out: FloatArray = np.array(sigma)
+        return out
 
     @property
     def sigma_min(self) -> float:
@@ -143,6 +190,18 @@ class _Point:
     def condition(self) -> float:
         smin = self.sigma[-1]
         return math.inf if smin == 0.0 else float(self.sigma[0] / smin)
+
+    def condition_at_least(self, threshold: float) -> bool:
+        """Whether ``condition >= threshold``, without an SVD when clearly not.
+
+        κ₂ ≤ n κ₁ for an n × n matrix; ``rcond1`` under-estimates κ₁ by rarely more than a
+        factor of 3, so ``n κ₁_est · _SCREEN_SAFETY < threshold`` means well below it. Else
+        the SVD decides.
+        """
+        n = self.factor.shape[0]
+        if self.rcond1 > 0.0 and n * _SCREEN_SAFETY < threshold * self.rcond1:
+            return False
+        return self.condition >= threshold
 
 
 class MechanismSolver:
@@ -357,7 +416,7 @@ class MechanismSolver:
     def _state(self, point: _Point, omega: float | None, epsilon: float | None) -> KinematicState:
         o = self.options
         deg = math.degrees(point.theta)
-        if point.condition >= o.singular_condition:
+        if point.condition_at_least(o.singular_condition):
             raise KinematicsError(
                 f"{self.scene.file}: singular (toggle) position at theta = {deg:.9g} deg: "
                 f"sigma_min = {point.sigma_min:.3e} (condition number {point.condition:.3e} of "
@@ -365,7 +424,7 @@ class MechanismSolver:
                 point.theta,
                 point.sigma_min,
             )
-        if point.condition >= o.warn_condition:
+        if point.condition_at_least(o.warn_condition):
             warnings.warn(
                 NearSingularWarning(
                     f"{self.scene.file}: nearly singular position at theta = {deg:.9g} deg: "
@@ -391,8 +450,7 @@ class MechanismSolver:
             angular_velocities=qd[:, 3:],
             origin_accelerations=qdd[:, :3] * L,
             angular_accelerations=qdd[:, 3:],
-            sigma_min=point.sigma_min,
-            condition=point.condition,
+            conditioning=lambda: (point.sigma_min, point.condition),
         )
         self._points[state] = point
         return state
@@ -434,12 +492,60 @@ class MechanismSolver:
         p: FloatArray,
         R: FloatArray,
         phi_theta: FloatArray,
-        ls: _LeastSquares,
+        ls: _LeastSquares | _QR,
     ) -> _Point:
         cs = self.constraints
         t1 = ls.solve(-phi_theta)
         t2 = ls.solve(cs.gamma(p, R, t1, theta, 1.0, 0.0))
-        return _Point(theta=theta, p=p, R=R, sigma=ls.singular_values(), t1=t1, t2=t2)
+        return _Point(theta=theta, p=p, R=R, factor=ls.R, rcond1=ls.rcond1(), t1=t1, t2=t2)
+
+    def _quick(self, p: FloatArray, R: FloatArray, theta: float) -> _Point | None:
+        """Newton from a close prediction with one factorization, or ``None`` if it misbehaves.
+
+        The Jacobian at the prediction is factored once (QR without pivoting: full column rank
+        is checked on the diagonal of its factor) and reused by every correction (a chord
+        iteration: each correction shrinks the error by about the prediction's error, 1e-5
+        for the 3-degree steps of a transient). The iteration stops after a correction at the
+        round-off level (``≤ _ROUND_OFF``), so the position is converged to rounding, and the
+        residual there must pass ``tolerance``. The rates are solved with the Jacobian at the
+        converged position (a second factorization), so they are the full Newton's. Anything
+        else (a rank-deficient factor, a growing or too large correction, no convergence in
+        ``quick_iterations``) returns ``None`` and the caller runs the full Newton.
+        """
+        cs, o = self.constraints, self.options
+        if cs.n_rows < cs.n_coordinates:
+            return None
+        L = cs.length
+        ev = cs.evaluate(p, R, theta)
+        assert ev.jacobian is not None
+        qr = _QR.of(ev.jacobian, o.rcond)
+        if qr is None:
+            return None
+        phi = ev.phi
+        moved = 0.0
+        last = math.inf
+        for _ in range(o.quick_iterations):
+            dq = qr.solve(phi)
+            size = float(np.max(np.abs(dq)))
+            moved += size
+            if not size < 0.5 * last or moved > o.max_correction:
+                return None  # not contracting (or NaN), or a jump to another branch
+            p = p - dq.reshape(-1, 6)[:, :3] * L
+            R = _small_rotation(-dq.reshape(-1, 6)[:, 3:]) @ R
+            if size <= _ROUND_OFF:
+                break
+            last = size
+            phi = cs.evaluate(p, R, theta, jacobian=False).phi
+        else:
+            return None
+        ev = cs.evaluate(p, R, theta)
+        assert ev.jacobian is not None
+        if not float(np.max(np.abs(ev.phi))) <= o.tolerance:
+            return None
+        final = _QR.of(ev.jacobian, o.rcond)
+        if final is None:
+            return None
+        return self._point(theta, p, R, ev.phi_theta, final)
 
     def _predict(self, point: _Point, h: float) -> tuple[FloatArray, FloatArray, float]:
         nb = self.constraints.n_bodies
@@ -529,14 +635,15 @@ class MechanismSolver:
                     raise self._unreachable(point, target, failure)
                 continue
             theta = target if h == remaining else point.theta + h
-            trial = self._newton(p, R, theta)
+            quick = self._quick(p, R, theta) if o.quick else None
+            trial = quick if quick is not None else self._newton(p, R, theta)
             if isinstance(trial, _Failure):
                 failure = trial
                 h *= 0.5
                 if abs(h) < o.min_step:
                     raise self._unreachable(point, target, failure)
                 continue
-            if theta != target and trial.condition >= o.singular_condition:
+            if theta != target and trial.condition_at_least(o.singular_condition):
                 raise KinematicsError(
                     f"{self.scene.file}: the path from theta = "
                     f"{math.degrees(start.theta):.9g} deg to {math.degrees(target):.9g} deg "
@@ -617,6 +724,10 @@ class _LeastSquares:
             x[self.perm[:r]] = z
         return x
 
+    def rcond1(self) -> float:
+        """LAPACK's estimate of the reciprocal 1-norm condition number of ``R``."""
+        return _rcond1(self.R)
+
     def singular_values(self) -> FloatArray:
         """Singular values of ``J``, descending."""
         _, sigma, _, info = lapack.dgesdd(self.R, compute_uv=0)
@@ -627,6 +738,82 @@ class _LeastSquares:
     def sigma_min(self) -> float:
         """The smallest singular value of ``J``."""
         return float(self.singular_values()[-1])
+
+
+class _QR:
+    """Least squares ``min |J x − b|`` for a Jacobian of full column rank: QR, no pivoting.
+
+    ``J = Q R`` (LAPACK ``dgeqrf``, ``dorgqr``); built by :meth:`of`, which refuses (``None``)
+    a factor with a diagonal entry ``≤ rcond · max |R_ii|`` (numerically rank-deficient:
+    the pivoted :class:`_LeastSquares` handles it).
+    """
+
+    __slots__ = ("Q", "R")
+
+    def __init__(self, Q: FloatArray, R: FloatArray) -> None:
+        self.Q = Q
+        self.R = R
+
+    @classmethod
+    def of(cls, J: FloatArray, rcond: float) -> _QR | None:
+        n = J.shape[1]
+        qr, tau, _, info = lapack.dgeqrf(J)
+        if info != 0:
+            return None
+        R = np.triu(qr[:n])
+        diag = np.abs(np.diagonal(R))
+        if not diag.min() > rcond * diag.max():
+            return None
+        q, _, info = lapack.dorgqr(qr, tau)
+        if info != 0:
+            return None
+        return cls(q[:, :n], R)
+
+    def solve(self, rhs: FloatArray) -> FloatArray:
+        """The least-squares solution."""
+        z, info = lapack.dtrtrs(self.R, self.Q.T @ rhs)
+        assert info == 0, f"dtrtrs failed (info = {info})"
+        out: FloatArray = z
+        return out
+
+    def rcond1(self) -> float:
+        """LAPACK's estimate of the reciprocal 1-norm condition number of ``R``."""
+        return _rcond1(self.R)
+
+
+def _rcond1(R: FloatArray) -> float:
+    """``dtrcon`` of an upper triangular ``R`` (0 for a singular one)."""
+    if R.shape[0] == 0 or not np.all(np.isfinite(R)):
+        return 0.0
+    rcond, info = lapack.dtrcon(R, norm="1", uplo="U")
+    return float(rcond) if info == 0 else 0.0
+
+
+def _small_rotation(phi: FloatArray) -> FloatArray:
+    """``exp([φ]×)`` for rotation vectors of a Newton correction (Rodrigues' formula).
+
+    The same matrices as :func:`~modalink.kinematics.rotations.rotation_vector_to_matrix`,
+    with fewer numpy calls when every angle is below 1e-4 (the Taylor series of the
+    coefficients, error below 1e-17); otherwise that function.
+    """
+    t2 = np.einsum("ki,ki->k", phi, phi)
+    if not float(t2.max(initial=0.0)) < 1e-8:
+        return rotation_vector_to_matrix(phi)
+    a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
+    b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    out: FloatArray = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
+    ap = a[:, None] * phi
+    c = 1.0 - b * t2
+    out[:, 0, 0] += c
+    out[:, 1, 1] += c
+    out[:, 2, 2] += c
+    out[:, 0, 1] -= ap[:, 2]
+    out[:, 0, 2] += ap[:, 1]
+    out[:, 1, 0] += ap[:, 2]
+    out[:, 1, 2] -= ap[:, 0]
+    out[:, 2, 0] -= ap[:, 1]
+    out[:, 2, 1] += ap[:, 0]
+    return out
 
 
 def _layout(scene: Scene, cs: ConstraintStructure) -> MechanismLayout:

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
@@ -144,6 +144,11 @@ class KinematicState:
         Smallest singular value of the scaled Jacobian Φ_q (driver row included).
     condition
         Its condition number σ_max / σ_min.
+
+    Notes
+    -----
+    ``sigma_min`` and ``condition`` may be computed on first use (one SVD of the Jacobian's
+    triangular factor, cached): a transient asks for them at no step.
     """
 
     theta: float
@@ -159,8 +164,17 @@ class KinematicState:
     positions: FloatArray
     velocities: FloatArray
     accelerations: FloatArray
-    sigma_min: float
-    condition: float
+    _conditioning: _Conditioning = field(repr=False)
+
+    @property
+    def sigma_min(self) -> float:
+        """Smallest singular value of the scaled Jacobian Φ_q (driver row included)."""
+        return self._conditioning.values()[0]
+
+    @property
+    def condition(self) -> float:
+        """Condition number σ_max / σ_min of the scaled Jacobian."""
+        return self._conditioning.values()[1]
 
     def __post_init__(self) -> None:
         for name in (
@@ -261,8 +275,9 @@ class KinematicState:
         angular_velocities: FloatArray,
         origin_accelerations: FloatArray,
         angular_accelerations: FloatArray,
-        sigma_min: float,
-        condition: float,
+        sigma_min: float | None = None,
+        condition: float | None = None,
+        conditioning: Callable[[], tuple[float, float]] | None = None,
     ) -> KinematicState:
         """Build a state from the bodies' motion; the node values follow by rigid motion.
 
@@ -277,6 +292,9 @@ class KinematicState:
             Motion of the moving bodies (see the class attributes).
         sigma_min, condition
             Conditioning of the scaled Jacobian.
+        conditioning
+            Instead of ``sigma_min`` and ``condition``: a function returning them, called
+            on first use.
 
         Returns
         -------
@@ -306,8 +324,7 @@ class KinematicState:
             positions=x,
             velocities=v,
             accelerations=a,
-            sigma_min=sigma_min,
-            condition=condition,
+            _conditioning=_Conditioning(sigma_min, condition, conditioning),
         )
 
     def _motion(self) -> _BodyMotion:
@@ -399,6 +416,34 @@ class KinematicState:
             "sigma_min": self.sigma_min,
             "condition": self.condition,
         }
+
+
+class _Conditioning:
+    """``(sigma_min, condition)``, given or computed by ``source`` on first use."""
+
+    __slots__ = ("_source", "_values")
+
+    def __init__(
+        self,
+        sigma_min: float | None,
+        condition: float | None,
+        source: Callable[[], tuple[float, float]] | None,
+    ) -> None:
+        if source is None:
+            if sigma_min is None or condition is None:
+                raise TypeError("give sigma_min and condition, or conditioning")
+            self._values: tuple[float, float] | None = (float(sigma_min), float(condition))
+        else:
+            self._values = None
+        self._source = source
+
+    def values(self) -> tuple[float, float]:
+        if self._values is None:
+            assert self._source is not None
+            sigma_min, condition = self._source()
+            self._values = (float(sigma_min), float(condition))
+            self._source = None
+        return self._values
 
 
 class _BodyMotion:
