@@ -51,6 +51,7 @@ from modalink.solvers.time.varying import (
     DENSE_MAX_DOFS,
     ModalBasis,
     StepMatrices,
+    dense_step_modes,
     direct_varying,
     modal_varying,
 )
@@ -462,7 +463,9 @@ def _moving(
     count = _modal_count(req, finite, scene.file) if path == "modal" else finite
     kin_seconds = [0.0]
     model = parametric_model(scene) if assembly == "parametric" else None
-    dense = path == "direct" and mats0.n <= DENSE_MAX_DOFS
+    # small models: dense K, M, C (the direct step's Cholesky; the modal step's LAPACK modes
+    # and the static correction's Cholesky)
+    dense = mats0.n <= DENSE_MAX_DOFS and (path == "direct" or not mats0.massless_dofs)
 
     def system_at(t: float) -> StepMatrices:
         t0 = time.perf_counter()
@@ -518,13 +521,19 @@ def _moving(
             )
 
         def modes_at(m: StepMatrices, prev: ModalBasis | None) -> ModalBasis:
-            phi, w = _modes(m.K, m.M, count, None if prev is None else prev.shapes)
+            quick = dense_step_modes(m.K, m.M, count) if isinstance(m.K, np.ndarray) else None
+            if quick is None:
+                K_s, M_s = (sp.csr_matrix(x) for x in (m.K, m.M))
+                phi, w = _modes(K_s, M_s, count, None if prev is None else prev.shapes)
+            else:
+                phi, w = quick
             return ModalBasis(shapes=phi, omegas=w, xi=damping.ratios(w))
 
         hist = modal_varying(
             system_at, modes_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
             static_correction=req.modal.static_correction,
             alpha_m=alpha_m, alpha_f=alpha_f, r0=R0,
+            dense_below=DENSE_MAX_DOFS if dense else 0,
         )  # fmt: skip
         modes_used = hist.modes_used
     timings = dict(hist.timings)

@@ -48,6 +48,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from modalink.exceptions import InputError, NumericalError
+from modalink.solvers.eigen.certificate import (
+    ORTHOGONALITY_THRESHOLD,
+    RESIDUAL_THRESHOLD,
+    normalize,
+    residuals_from_products,
+)
 from modalink.solvers.time.newmark import NewmarkConstants
 from modalink.vocabulary import FloatArray
 
@@ -56,6 +62,7 @@ __all__ = [
     "ModalBasis",
     "StepMatrices",
     "VaryingHistory",
+    "dense_step_modes",
     "direct_varying",
     "modal_varying",
 ]
@@ -278,6 +285,52 @@ def _factor(k_hat: Any, dense_below: int) -> Callable[[FloatArray], FloatArray]:
     return lambda b: np.asarray(lu.solve(b))
 
 
+def dense_step_modes(
+    K: FloatArray, M: FloatArray, count: int
+) -> tuple[FloatArray, FloatArray] | None:
+    """The lowest ``count`` modes of a small dense pencil, checked, or ``None``.
+
+    LAPACK's generalized ``eigh`` (Cholesky of M, tridiagonal reduction, the wanted index
+    range only): a full, backward-stable decomposition, so no mode below the wanted ones can
+    be missed and no Sturm count is needed. Checked per call, with the thresholds of the
+    eigen certificate (:mod:`modalink.solvers.eigen.certificate`): every returned mode's
+    relative residual (``RESIDUAL_THRESHOLD``, the certificate's measure), the
+    M-orthonormality of the block (``ORTHOGONALITY_THRESHOLD``), positive eigenvalues.
+    ``None`` (the caller then uses the certified :func:`~modalink.solvers.eigen.solve_modes`)
+    for an M that is not positive definite (massless DOFs) or a failed check.
+
+    Parameters
+    ----------
+    K, M
+        Dense symmetric ``(n, n)`` stiffness and mass.
+    count
+        Number of modes, ``1 <= count <= n``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray or None
+        M-orthonormal shapes ``(n, count)`` and circular frequencies ω (rad/s).
+    """
+    try:
+        lam, phi = sla.eigh(K, M, subset_by_index=[0, count - 1], check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    if not (np.all(np.isfinite(lam)) and lam[0] > 0.0):
+        return None
+    lam, phi = normalize(K, M, lam, phi)
+    m_phi = M @ phi
+    k_norm = float(np.abs(K).sum(axis=0).max())
+    residual = residuals_from_products(K @ phi, m_phi, lam, phi, k_norm=k_norm)
+    gram = phi.T @ m_phi
+    gram[np.diag_indices_from(gram)] -= 1.0
+    if not (
+        float(residual.max()) <= RESIDUAL_THRESHOLD
+        and float(np.abs(gram).max()) <= ORTHOGONALITY_THRESHOLD
+    ):
+        return None
+    return np.asarray(phi), np.sqrt(lam)
+
+
 def _finite(u: FloatArray, t: float) -> None:
     if not np.all(np.isfinite(u)):
         raise NumericalError(f"the response became non-finite at t = {t:.6g} s")
@@ -396,6 +449,7 @@ def modal_varying(
     alpha_m: float = 0.0,
     alpha_f: float = 0.0,
     r0: FloatArray | None = None,
+    dense_below: int = 0,
 ) -> VaryingHistory:
     """Modal superposition over time-varying matrices, the basis following the configuration.
 
@@ -420,6 +474,9 @@ def modal_varying(
         factorization of K per step).
     alpha_m, alpha_f, r0
         As in :func:`direct_varying`.
+    dense_below
+        The static correction factors K with a dense Cholesky up to this many DOFs, else
+        SuperLU (default 0: always SuperLU).
 
     Returns
     -------
@@ -475,8 +532,7 @@ def modal_varying(
         v = phi @ xd_new
         a = phi @ xdd_new
         if static_correction:
-            lu = spla.splu(sp.csc_matrix(m.K), permc_spec="MMD_AT_PLUS_A")
-            u = u + lu.solve(m.R) - phi @ (f / w**2)
+            u = u + _factor(m.K, dense_below)(m.R) - phi @ (f / w**2)
         if g_old is not None:
             # the new state's coordinates in this basis are x_new etc. (the static correction
             # is M-orthogonal to the modes: Φᵀ M (K⁻¹ R − Φ Ω⁻² Φᵀ R) = 0)
