@@ -24,6 +24,19 @@ for
 
 and the whole ``simulate(scene, "direct")`` of both (``assembly="parametric"`` and
 ``"per-step"``) with the largest difference of their output histories over the peak.
+
+Then, on the paper linkage:
+
+* the kinematics step alone, full Newton (``SolverOptions(quick=False)``, as before issue 10
+  item 2) against the quick Newton (:mod:`modalink.kinematics.solver`), the quick one split
+  into ``eval+J`` (constraints and Jacobian), ``eval`` (constraints only, the chord
+  corrections), ``factor`` (QR of the Jacobian), ``gamma`` (the acceleration right-hand
+  side), ``state`` (node motion of the new state) and ``other`` (prediction, rotations,
+  triangular solves, bookkeeping), with their call counts per step;
+* the modal path (the scene's modal request: 20 modes and the static correction) against the
+  direct path, whole ``simulate`` calls per step with the chosen clock, and the split that
+  ``simulate`` reports (``kinematics``, ``matrices``, ``modes``/``factor``, ``solve``;
+  always wall time).
 ``--scan`` adds the dense-Cholesky against SuperLU factor + solve times of K̂ of the refined
 linkage at a few sizes (the ``DENSE_MAX_DOFS`` threshold). BLAS runs on one thread for models
 below ``SMALL_MODEL_DOFS`` as in ``simulate``. Timings are sums over the steps of the
@@ -198,6 +211,99 @@ def report(scene: Scene, label: str, steps: int, repeat: int) -> None:
     )
 
 
+def kinematics_split(scene: Scene, steps: int, repeat: int) -> None:
+    """The kinematics step alone: full against quick Newton, the quick one split."""
+    from modalink.kinematics import SolverOptions
+    from modalink.kinematics import solver as ksolver
+    from modalink.kinematics.constraints import ConstraintStructure
+    from modalink.kinematics.state import KinematicState as KS
+
+    assert scene.analysis.transient is not None
+    dt = scene.analysis.transient.dt
+
+    def run(options: SolverOptions) -> float:
+        kin = MechanismSolver(scene, options)
+        state = None
+        t0 = clock()
+        for step in range(1, steps + 1):
+            state = kin.at_time(step * dt, state)
+        return (clock() - t0) / steps
+
+    full = min(run(SolverOptions(quick=False)) for _ in range(max(1, repeat)))
+    quick = min(run(SolverOptions()) for _ in range(max(1, repeat)))
+    spent: dict[str, float] = {}
+    calls: dict[str, int] = {}
+    originals = {
+        "evaluate": ConstraintStructure.evaluate,
+        "gamma": ConstraintStructure.gamma,
+        "of": ksolver._QR.of.__func__,  # type: ignore[attr-defined]
+        "from_bodies": KS.from_bodies.__func__,  # type: ignore[attr-defined]
+    }
+
+    def timed(name: str, fn: Callable[..., Any], key: Callable[..., str]) -> Callable[..., Any]:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            t0 = clock()
+            out = fn(*args, **kwargs)
+            k = key(*args, **kwargs)
+            spent[k] = spent.get(k, 0.0) + clock() - t0
+            calls[k] = calls.get(k, 0) + 1
+            return out
+
+        return wrapper
+
+    def eval_key(self: Any, p: Any, R: Any, theta: Any, jacobian: bool = True) -> str:
+        return "eval+J" if jacobian else "eval"
+
+    try:
+        ConstraintStructure.evaluate = timed("evaluate", originals["evaluate"], eval_key)  # type: ignore[method-assign]
+        ConstraintStructure.gamma = timed("gamma", originals["gamma"], lambda *a, **k: "gamma")  # type: ignore[method-assign]
+        ksolver._QR.of = classmethod(timed("of", originals["of"], lambda *a, **k: "factor"))  # type: ignore[method-assign,assignment]
+        KS.from_bodies = classmethod(  # type: ignore[method-assign,assignment]
+            timed("from_bodies", originals["from_bodies"], lambda *a, **k: "state")
+        )
+        total = run(SolverOptions())
+    finally:
+        ConstraintStructure.evaluate = originals["evaluate"]  # type: ignore[method-assign]
+        ConstraintStructure.gamma = originals["gamma"]  # type: ignore[method-assign]
+        ksolver._QR.of = classmethod(originals["of"])  # type: ignore[method-assign,assignment]
+        KS.from_bodies = classmethod(originals["from_bodies"])  # type: ignore[method-assign,assignment]
+    # one extra run's worth of calls at θ0 (the solvers' construction) is negligible
+    parts = {k: v / steps for k, v in spent.items()}
+    parts["other"] = total - sum(parts.values())
+    print(f"\nkinematics step ({steps} steps of the paper linkage, ms/step):")
+    print(f"  full Newton {full * 1e3:.3f}, quick Newton {quick * 1e3:.3f} ({full / quick:.1f}x)")
+    names = ("eval+J", "eval", "factor", "gamma", "state", "other")
+    print("  quick split: " + ", ".join(
+        f"{k} {parts.get(k, 0.0) * 1e3:.3f}"
+        + (f" ({calls.get(k, 0) / steps:.1f}/step)" if k in calls else "")
+        for k in names
+    ) + f"  [instrumented total {total * 1e3:.3f}]")  # fmt: skip
+
+
+def modal_against_direct(scene: Scene, steps: int, repeat: int) -> None:
+    """Whole ``simulate`` calls per step: the modal path against the direct one."""
+    req = scene.analysis.transient
+    assert req is not None
+    req = dataclasses.replace(req, revolutions=None, duration=steps * req.dt)
+    rows = {}
+    for path in ("direct", "modal"):
+        best_t = float("inf")
+        split: dict[str, float] = {}
+        for _ in range(max(1, repeat)):
+            t0 = clock()
+            res = simulate(scene, path, request=req)  # type: ignore[arg-type]
+            elapsed = clock() - t0
+            if elapsed < best_t:
+                best_t, split = elapsed, dict(res.timings)
+        rows[path] = (best_t / steps, {k: v / steps for k, v in split.items()})
+    print(f"\nmodal against direct path ({steps} steps, {req.modal.count} modes, static "
+          f"correction {req.modal.static_correction}), ms/step:")  # fmt: skip
+    for path, (per, split) in rows.items():
+        parts = ", ".join(f"{k} {v * 1e3:.3f}" for k, v in split.items())
+        print(f"  {path:>6}: {per * 1e3:.3f}  ({parts}; wall)")
+    print(f"  modal/direct {rows['modal'][0] / rows['direct'][0]:.2f}x")
+
+
 def factor_times(k_hat: sp.csc_matrix, rhs: np.ndarray, reps: int) -> tuple[float, float]:
     """Best seconds of (dense Cholesky, SuperLU) factor + solve of ``k_hat``."""
     dense = k_hat.toarray()
@@ -249,6 +355,9 @@ def main() -> None:
         print(line)
     print(load_average())
     report(common.paper_scene(), "paper linkage", args.steps, args.repeat)
+    with small_model_threads(145):
+        kinematics_split(common.paper_scene(), args.steps, args.repeat)
+        modal_against_direct(common.paper_scene(), args.steps, args.repeat)
     for target in args.dofs:
         scene, h = common.refine_to_dofs(common.paper_scene(), target)
         report(scene, f"paper linkage refined (h = {h:.4g} m)", args.dofs_steps, args.repeat)

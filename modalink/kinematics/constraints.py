@@ -71,11 +71,15 @@ class Evaluation:
         Φ_q over the moving bodies' scaled coordinates, shape ``(m, 6 n_bodies)``, or ``None``.
     phi_theta
         ∂Φ/∂θ, shape ``(m,)`` (nonzero only in the driver row).
+    geometry
+        The turned body-fixed vectors of the configuration, for :meth:`ConstraintStructure.gamma`
+        at the same configuration (internal).
     """
 
     phi: FloatArray
     jacobian: FloatArray | None
     phi_theta: FloatArray
+    geometry: _Geometry | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -275,7 +279,9 @@ class ConstraintStructure:
         template: FloatArray = self._template  # type: ignore[attr-defined]
         J = template.copy()
         J.reshape(-1)[self._index] = values  # type: ignore[attr-defined]
-        return Evaluation(phi=phi, jacobian=J[:, : self.n_coordinates], phi_theta=phi_theta)
+        return Evaluation(
+            phi=phi, jacobian=J[:, : self.n_coordinates], phi_theta=phi_theta, geometry=g
+        )
 
     def gamma(
         self,
@@ -285,6 +291,7 @@ class ConstraintStructure:
         theta: float,
         theta_dot: float,
         theta_ddot: float,
+        geometry: _Geometry | None = None,
     ) -> FloatArray:
         """Right-hand side γ of the acceleration equation Φ_q q̈ = γ.
 
@@ -299,6 +306,9 @@ class ConstraintStructure:
             Velocities ``(ṗ / L, ω)`` per body, shape ``(6 n_bodies,)``.
         theta, theta_dot, theta_ddot
             Crank angle (rad) and its first two time derivatives.
+        geometry
+            :attr:`Evaluation.geometry` of :meth:`evaluate` at the same ``p``, ``R`` (saves
+            turning the vectors again).
 
         Returns
         -------
@@ -307,7 +317,7 @@ class ConstraintStructure:
         """
         L = self.length
         nb = self.n_bodies
-        g = self._geometry(p, R)
+        g = self._geometry(p, R) if geometry is None else geometry
         pe = g.pe
         qd = np.concatenate([np.asarray(qdot, dtype=float).reshape(nb, 6), np.zeros((1, 6))])
         vel = qd[:, :3] * L  # ṗ (m/s)

@@ -70,7 +70,12 @@ import numpy as np
 from scipy.linalg import lapack
 
 from modalink.exceptions import InputError, KinematicsError
-from modalink.kinematics.constraints import ConstraintStructure, body_nodes, build_constraints
+from modalink.kinematics.constraints import (
+    ConstraintStructure,
+    _Geometry,
+    body_nodes,
+    build_constraints,
+)
 from modalink.kinematics.rotations import orthonormalize, rotation_vector_to_matrix
 from modalink.kinematics.state import KinematicState, MechanismLayout
 from modalink.scene.types import Scene
@@ -493,10 +498,11 @@ class MechanismSolver:
         R: FloatArray,
         phi_theta: FloatArray,
         ls: _LeastSquares | _QR,
+        geometry: _Geometry | None = None,
     ) -> _Point:
         cs = self.constraints
         t1 = ls.solve(-phi_theta)
-        t2 = ls.solve(cs.gamma(p, R, t1, theta, 1.0, 0.0))
+        t2 = ls.solve(cs.gamma(p, R, t1, theta, 1.0, 0.0, geometry))
         return _Point(theta=theta, p=p, R=R, factor=ls.R, rcond1=ls.rcond1(), t1=t1, t2=t2)
 
     def _quick(self, p: FloatArray, R: FloatArray, theta: float) -> _Point | None:
@@ -531,7 +537,7 @@ class MechanismSolver:
             if not size < 0.5 * last or moved > o.max_correction:
                 return None  # not contracting (or NaN), or a jump to another branch
             p = p - dq.reshape(-1, 6)[:, :3] * L
-            R = _small_rotation(-dq.reshape(-1, 6)[:, 3:]) @ R
+            R = _rotation(-dq.reshape(-1, 6)[:, 3:]) @ R
             if size <= _ROUND_OFF:
                 break
             last = size
@@ -545,13 +551,13 @@ class MechanismSolver:
         final = _QR.of(ev.jacobian, o.rcond)
         if final is None:
             return None
-        return self._point(theta, p, R, ev.phi_theta, final)
+        return self._point(theta, p, R, ev.phi_theta, final, ev.geometry)
 
     def _predict(self, point: _Point, h: float) -> tuple[FloatArray, FloatArray, float]:
         nb = self.constraints.n_bodies
         dq = (point.t1 * h + 0.5 * point.t2 * h * h).reshape(nb, 6)
         p = point.p + dq[:, :3] * self.constraints.length
-        R = orthonormalize(rotation_vector_to_matrix(dq[:, 3:]) @ point.R)
+        R = orthonormalize(_rotation(dq[:, 3:]) @ point.R)
         return p, R, float(np.max(np.abs(dq)))
 
     def _continue(self, start: _Point, target: float) -> _Point:
@@ -789,31 +795,32 @@ def _rcond1(R: FloatArray) -> float:
     return float(rcond) if info == 0 else 0.0
 
 
-def _small_rotation(phi: FloatArray) -> FloatArray:
-    """``exp([φ]×)`` for rotation vectors of a Newton correction (Rodrigues' formula).
+_SKEW_SOURCE = np.array([0, 2, 1, 2, 0, 0, 1, 0, 0])
+_SKEW_SIGN = np.array([0.0, -1.0, 1.0, 1.0, 0.0, -1.0, -1.0, 1.0, 0.0])
 
-    The same matrices as :func:`~modalink.kinematics.rotations.rotation_vector_to_matrix`,
-    with fewer numpy calls when every angle is below 1e-4 (the Taylor series of the
-    coefficients, error below 1e-17); otherwise that function.
+
+def _rotation(phi: FloatArray) -> FloatArray:
+    """``exp([φ]×)`` of rotation vectors ``(k, 3)`` in a few numpy calls (Rodrigues' formula).
+
+    The matrices of :func:`~modalink.kinematics.rotations.rotation_vector_to_matrix` to
+    rounding: ``cos t I + (sin t / t) [φ]× + ((1 − cos t) / t²) φ φᵀ`` with
+    ``(1 − cos t) / t² = 2 (sin(t/2) / t)²`` (no cancellation at small angles) and
+    ``cos t = 1 − t² (1 − cos t) / t²``; ``t = 0`` gives the limits 1 and 1/2 exactly.
     """
-    t2 = np.einsum("ki,ki->k", phi, phi)
-    if not float(t2.max(initial=0.0)) < 1e-8:
-        return rotation_vector_to_matrix(phi)
-    a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
-    b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    t2 = (phi * phi).sum(axis=1)
+    t = np.sqrt(t2)
+    zero = t == 0.0
+    ts = t + zero
+    a = np.sin(t) / ts + zero
+    h = np.sin(0.5 * t) / ts
+    b = 2.0 * h * h + 0.5 * zero
     out: FloatArray = (b[:, None, None] * phi[:, :, None]) * phi[:, None, :]
-    ap = a[:, None] * phi
-    c = 1.0 - b * t2
-    out[:, 0, 0] += c
-    out[:, 1, 1] += c
-    out[:, 2, 2] += c
-    out[:, 0, 1] -= ap[:, 2]
-    out[:, 0, 2] += ap[:, 1]
-    out[:, 1, 0] += ap[:, 2]
-    out[:, 1, 2] -= ap[:, 0]
-    out[:, 2, 0] -= ap[:, 1]
-    out[:, 2, 1] += ap[:, 0]
+    out += ((a[:, None] * phi)[:, _SKEW_SOURCE] * _SKEW_SIGN).reshape(-1, 3, 3)
+    out += (1.0 - b * t2)[:, None, None] * _EYE3
     return out
+
+
+_EYE3 = np.eye(3)
 
 
 def _layout(scene: Scene, cs: ConstraintStructure) -> MechanismLayout:
