@@ -103,6 +103,38 @@ class NewmarkConstants:
             a7=gamma * dt,
         )
 
+    # The recurrence's kinematic relations, shared by every implicit stepper (the
+    # fixed-structure NewmarkFamily and the moving-linkage steppers of solvers.time.varying):
+    # one set of formulas, evaluated in one order.
+
+    def effective_weights(self, alpha_m: float, alpha_f: float) -> tuple[float, float, float]:
+        """``(1 − αf, (1 − αm) a0, (1 − αf) a1)``: ``K̂ = wk K + wm M + wc C``."""
+        return 1.0 - alpha_f, (1.0 - alpha_m) * self.a0, (1.0 - alpha_f) * self.a1
+
+    def inertia_terms(self, u: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """``a0 U + a2 U̇ + a3 Ü`` of the step's start state: what multiplies M in the RHS.
+
+        Any array shape (e.g. modal coordinates).
+        """
+        out: FloatArray = self.a0 * u + self.a2 * v + self.a3 * a
+        return out
+
+    def damping_terms(self, u: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """``a1 U + a4 U̇ + a5 Ü``: what multiplies C on the right-hand side."""
+        out: FloatArray = self.a1 * u + self.a4 * v + self.a5 * a
+        return out
+
+    def advance(
+        self, u: FloatArray, v: FloatArray, a: FloatArray, u1: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``(U̇₁, Ü₁)`` of the step's new displacement ``u1`` (Bathe's Table 9.3).
+
+        ``Ü₁ = a0 (U₁ − U) − a2 U̇ − a3 Ü``, ``U̇₁ = U̇ + a6 Ü + a7 Ü₁``.
+        """
+        a1 = self.a0 * (u1 - u) - self.a2 * v - self.a3 * a
+        v1 = v + self.a6 * a + self.a7 * a1
+        return v1, a1
+
 
 def critical_omega_dt(beta: float, gamma: float, xi: float = 0.0) -> float:
     """Critical ``Omega_cr = omega dt`` of the Newmark method (Hughes 1987, §9.1).
@@ -256,7 +288,7 @@ class NewmarkFamily(TimeIntegrator):
         if self.is_explicit:
             return 0.0, 1.0, self._gamma * dt
         c = self.constants(dt)
-        return 1.0 - self._alpha_f, (1.0 - self._alpha_m) * c.a0, (1.0 - self._alpha_f) * c.a1
+        return c.effective_weights(self._alpha_m, self._alpha_f)
 
     # ------------------------------------------------------------------ marching
     def _march(
@@ -309,20 +341,19 @@ class NewmarkFamily(TimeIntegrator):
         for k in range(1, n_steps + 1):
             r1 = load(k * dt)
             rhs = r1 if r_prev is None else (1.0 - af) * r1 + af * r_prev
-            wm = c.a0 * u + c.a2 * v + c.a3 * a
+            wm = c.inertia_terms(u, v, a)
             if am:
                 wm = (1.0 - am) * wm - am * a
             rhs = rhs + ops.M(wm)
             if ops.C is not None:
-                wc = c.a1 * u + c.a4 * v + c.a5 * a
+                wc = c.damping_terms(u, v, a)
                 if af:
                     wc = (1.0 - af) * wc - af * v
                 rhs = rhs + ops.C(wc)
             if af:
                 rhs = rhs - af * ops.K(u)
             u1 = solve(rhs)
-            a1 = c.a0 * (u1 - u) - c.a2 * v - c.a3 * a
-            v1 = v + c.a6 * a + c.a7 * a1
+            v1, a1 = c.advance(u, v, a, u1)
             if r_prev is not None:
                 r_prev = r1
             u, v, a = u1, v1, a1

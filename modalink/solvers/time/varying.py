@@ -12,12 +12,14 @@ generalized-α method for nonlinear problems (Erlicher, Bonaventura & Bursi, Com
 (``K₁ [(1 − αf) U₁ + αf U₀]``) leaves an error ``αf (K₁ − K₀) U₀ = O(Δt)`` in every balance,
 and the method drops to first order on a moving linkage (measured: slopes 0.9 to 1.4; now 2,
 ``tests/test_compare.py``). Newmark's kinematic relations are in Bathe's form (constants
-``a0 .. a7``, the paper's form, docs/paper-model.md §1.2). The sign convention is that of
-:class:`~modalink.solvers.time.newmark.NewmarkFamily`: Newmark is ``αm = αf = 0``, where the
-balance is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is ``αm = 0, αf = −α``;
-Chung–Hulbert's generalized-α has both. With constant matrices it *is* the fixed-structure
-method. Only the unconditionally stable parameters (``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are
-accepted.
+``a0 .. a7``, the paper's form, docs/paper-model.md §1.2), the very formulas of the
+fixed-structure integrators (:class:`~modalink.solvers.time.newmark.NewmarkConstants`:
+``inertia_terms``, ``damping_terms``, ``advance``, ``effective_weights``). The sign
+convention is that of :class:`~modalink.solvers.time.newmark.NewmarkFamily`: Newmark is
+``αm = αf = 0``, where the balance is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is
+``αm = 0, αf = −α``; Chung–Hulbert's generalized-α has both. With constant matrices it
+*is* the fixed-structure method. Only the unconditionally stable parameters
+(``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are accepted.
 
 The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step:
 a dense Cholesky up to :data:`DENSE_MAX_DOFS` DOFs, else SuperLU (K, M and C may be dense
@@ -176,7 +178,7 @@ class _Scheme:
         c = NewmarkConstants.of(beta, gamma, dt)
         am, af = float(alpha_m), float(alpha_f)
         # as NewmarkFamily.effective_weights; exactly (1, a0, a1) for Newmark
-        return cls(c, am, af, 1.0 - af, (1.0 - am) * c.a0, (1.0 - af) * c.a1)
+        return cls(c, am, af, *c.effective_weights(am, af))
 
 
 def _start(
@@ -404,20 +406,19 @@ def direct_varying(
         m = system_at(t)
         t1 = time.perf_counter()
         k_hat = _effective(m, sc.wk if af else 1.0, sc.wm, sc.wc)
-        wm = c.a0 * u + c.a2 * v + c.a3 * a
+        wm = c.inertia_terms(u, v, a)
         if g_old is None:
             r_hat = m.R + m.M @ wm
         else:
             r_hat = (1.0 - af) * m.R - g_old + (1.0 - am) * (m.M @ wm)
         if m.C is not None:
-            wc = c.a1 * u + c.a4 * v + c.a5 * a
+            wc = c.damping_terms(u, v, a)
             r_hat = r_hat + (m.C @ wc if g_old is None else (1.0 - af) * (m.C @ wc))
         solve = _factor(k_hat, dense_below)
         t2 = time.perf_counter()
         u_new = solve(r_hat)
-        a_new = c.a0 * (u_new - u) - c.a2 * v - c.a3 * a
-        v = v + c.a6 * a + c.a7 * a_new
-        u, a = u_new, a_new
+        v, a = c.advance(u, v, a, u_new)
+        u = u_new
         if g_old is not None:
             g_old = _old_forces(sc, m, u, v, a)
         _finite(u, t)
@@ -519,15 +520,14 @@ def modal_varying(
         two_xi_w = 2.0 * z * w
         w2 = w**2
         k_hat = (sc.wk * w2 if af else w2) + sc.wm + sc.wc * two_xi_w
-        mx = c.a0 * x + c.a2 * xd + c.a3 * xdd
-        cx = c.a1 * x + c.a4 * xd + c.a5 * xdd
+        mx = c.inertia_terms(x, xd, xdd)
+        cx = c.damping_terms(x, xd, xdd)
         if g_old is None:
             r_hat = f + mx + two_xi_w * cx
         else:
             r_hat = (1.0 - af) * f - phi.T @ g_old + (1.0 - am) * mx + (1.0 - af) * two_xi_w * cx
         x_new = r_hat / k_hat
-        xdd_new = c.a0 * (x_new - x) - c.a2 * xd - c.a3 * xdd
-        xd_new = xd + c.a6 * xdd + c.a7 * xdd_new
+        xd_new, xdd_new = c.advance(x, xd, xdd, x_new)
         u = phi @ x_new
         v = phi @ xd_new
         a = phi @ xdd_new
