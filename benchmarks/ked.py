@@ -229,8 +229,11 @@ def kinematics_split(scene: Scene, steps: int, repeat: int) -> None:
             state = kin.at_time(step * dt, state)
         return (clock() - t0) / steps
 
-    full = min(run(SolverOptions(quick=False)) for _ in range(max(1, repeat)))
-    quick = min(run(SolverOptions()) for _ in range(max(1, repeat)))
+    # interleaved, best of each: a drifting load on a shared machine hits both alike
+    full = quick = float("inf")
+    for _ in range(max(1, repeat)):
+        full = min(full, run(SolverOptions(quick=False)))
+        quick = min(quick, run(SolverOptions()))
     spent: dict[str, float] = {}
     calls: dict[str, int] = {}
     originals = {
@@ -285,17 +288,19 @@ def modal_against_direct(scene: Scene, steps: int, repeat: int) -> None:
     req = scene.analysis.transient
     assert req is not None
     req = dataclasses.replace(req, revolutions=None, duration=steps * req.dt)
-    rows = {}
-    for path in ("direct", "modal"):
-        best_t = float("inf")
-        split: dict[str, float] = {}
-        for _ in range(max(1, repeat)):
+    best_t = {"direct": float("inf"), "modal": float("inf")}
+    split: dict[str, dict[str, float]] = {}
+    for _ in range(max(1, repeat)):  # interleaved, as above
+        for path in ("direct", "modal"):
             t0 = clock()
             res = simulate(scene, path, request=req)  # type: ignore[arg-type]
             elapsed = clock() - t0
-            if elapsed < best_t:
-                best_t, split = elapsed, dict(res.timings)
-        rows[path] = (best_t / steps, {k: v / steps for k, v in split.items()})
+            if elapsed < best_t[path]:
+                best_t[path], split[path] = elapsed, dict(res.timings)
+    rows = {
+        path: (best_t[path] / steps, {k: v / steps for k, v in split[path].items()})
+        for path in ("direct", "modal")
+    }
     print(f"\nmodal against direct path ({steps} steps, {req.modal.count} modes, static "
           f"correction {req.modal.static_correction}), ms/step:")  # fmt: skip
     for path, (per, split) in rows.items():
