@@ -12,12 +12,14 @@ generalized-α method for nonlinear problems (Erlicher, Bonaventura & Bursi, Com
 (``K₁ [(1 − αf) U₁ + αf U₀]``) leaves an error ``αf (K₁ − K₀) U₀ = O(Δt)`` in every balance,
 and the method drops to first order on a moving linkage (measured: slopes 0.9 to 1.4; now 2,
 ``tests/test_compare.py``). Newmark's kinematic relations are in Bathe's form (constants
-``a0 .. a7``, the paper's form, docs/paper-model.md §1.2). The sign convention is that of
-:class:`~modalink.solvers.time.newmark.NewmarkFamily`: Newmark is ``αm = αf = 0``, where the
-balance is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is ``αm = 0, αf = −α``;
-Chung–Hulbert's generalized-α has both. With constant matrices it *is* the fixed-structure
-method. Only the unconditionally stable parameters (``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are
-accepted.
+``a0 .. a7``, the paper's form, docs/paper-model.md §1.2), the very formulas of the
+fixed-structure integrators (:class:`~modalink.solvers.time.newmark.NewmarkConstants`:
+``inertia_terms``, ``damping_terms``, ``advance``, ``effective_weights``). The sign
+convention is that of :class:`~modalink.solvers.time.newmark.NewmarkFamily`: Newmark is
+``αm = αf = 0``, where the balance is exactly ``M₁ Ü₁ + C₁ U̇₁ + K₁ U₁ = R₁``; HHT-α is
+``αm = 0, αf = −α``; Chung–Hulbert's generalized-α has both. With constant matrices it
+*is* the fixed-structure method. Only the unconditionally stable parameters
+(``2β ≥ γ ≥ 1/2``, ``αm ≤ αf ≤ 1/2``) are accepted.
 
 The **direct** path factors ``K̂ = (1 − αf) K₁ + (1 − αm) a0 M₁ + (1 − αf) a1 C₁`` every step:
 a dense Cholesky up to :data:`DENSE_MAX_DOFS` DOFs, else SuperLU (K, M and C may be dense
@@ -48,6 +50,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from modalink.exceptions import InputError, NumericalError
+from modalink.solvers.eigen.certificate import (
+    ORTHOGONALITY_THRESHOLD,
+    RESIDUAL_THRESHOLD,
+    normalize,
+    residuals_from_products,
+)
 from modalink.solvers.time.newmark import NewmarkConstants
 from modalink.vocabulary import FloatArray
 
@@ -56,6 +64,7 @@ __all__ = [
     "ModalBasis",
     "StepMatrices",
     "VaryingHistory",
+    "dense_step_modes",
     "direct_varying",
     "modal_varying",
 ]
@@ -169,7 +178,7 @@ class _Scheme:
         c = NewmarkConstants.of(beta, gamma, dt)
         am, af = float(alpha_m), float(alpha_f)
         # as NewmarkFamily.effective_weights; exactly (1, a0, a1) for Newmark
-        return cls(c, am, af, 1.0 - af, (1.0 - am) * c.a0, (1.0 - af) * c.a1)
+        return cls(c, am, af, *c.effective_weights(am, af))
 
 
 def _start(
@@ -278,6 +287,52 @@ def _factor(k_hat: Any, dense_below: int) -> Callable[[FloatArray], FloatArray]:
     return lambda b: np.asarray(lu.solve(b))
 
 
+def dense_step_modes(
+    K: FloatArray, M: FloatArray, count: int
+) -> tuple[FloatArray, FloatArray] | None:
+    """The lowest ``count`` modes of a small dense pencil, checked, or ``None``.
+
+    LAPACK's generalized ``eigh`` (Cholesky of M, tridiagonal reduction, the wanted index
+    range only): a full, backward-stable decomposition, so no mode below the wanted ones can
+    be missed and no Sturm count is needed. Checked per call, with the thresholds of the
+    eigen certificate (:mod:`modalink.solvers.eigen.certificate`): every returned mode's
+    relative residual (``RESIDUAL_THRESHOLD``, the certificate's measure), the
+    M-orthonormality of the block (``ORTHOGONALITY_THRESHOLD``), positive eigenvalues.
+    ``None`` (the caller then uses the certified :func:`~modalink.solvers.eigen.solve_modes`)
+    for an M that is not positive definite (massless DOFs) or a failed check.
+
+    Parameters
+    ----------
+    K, M
+        Dense symmetric ``(n, n)`` stiffness and mass.
+    count
+        Number of modes, ``1 <= count <= n``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray or None
+        M-orthonormal shapes ``(n, count)`` and circular frequencies ω (rad/s).
+    """
+    try:
+        lam, phi = sla.eigh(K, M, subset_by_index=[0, count - 1], check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    if not (np.all(np.isfinite(lam)) and lam[0] > 0.0):
+        return None
+    lam, phi = normalize(K, M, lam, phi)
+    m_phi = M @ phi
+    k_norm = float(np.abs(K).sum(axis=0).max())
+    residual = residuals_from_products(K @ phi, m_phi, lam, phi, k_norm=k_norm)
+    gram = phi.T @ m_phi
+    gram[np.diag_indices_from(gram)] -= 1.0
+    if not (
+        float(residual.max()) <= RESIDUAL_THRESHOLD
+        and float(np.abs(gram).max()) <= ORTHOGONALITY_THRESHOLD
+    ):
+        return None
+    return np.asarray(phi), np.sqrt(lam)
+
+
 def _finite(u: FloatArray, t: float) -> None:
     if not np.all(np.isfinite(u)):
         raise NumericalError(f"the response became non-finite at t = {t:.6g} s")
@@ -351,20 +406,19 @@ def direct_varying(
         m = system_at(t)
         t1 = time.perf_counter()
         k_hat = _effective(m, sc.wk if af else 1.0, sc.wm, sc.wc)
-        wm = c.a0 * u + c.a2 * v + c.a3 * a
+        wm = c.inertia_terms(u, v, a)
         if g_old is None:
             r_hat = m.R + m.M @ wm
         else:
             r_hat = (1.0 - af) * m.R - g_old + (1.0 - am) * (m.M @ wm)
         if m.C is not None:
-            wc = c.a1 * u + c.a4 * v + c.a5 * a
+            wc = c.damping_terms(u, v, a)
             r_hat = r_hat + (m.C @ wc if g_old is None else (1.0 - af) * (m.C @ wc))
         solve = _factor(k_hat, dense_below)
         t2 = time.perf_counter()
         u_new = solve(r_hat)
-        a_new = c.a0 * (u_new - u) - c.a2 * v - c.a3 * a
-        v = v + c.a6 * a + c.a7 * a_new
-        u, a = u_new, a_new
+        v, a = c.advance(u, v, a, u_new)
+        u = u_new
         if g_old is not None:
             g_old = _old_forces(sc, m, u, v, a)
         _finite(u, t)
@@ -396,6 +450,7 @@ def modal_varying(
     alpha_m: float = 0.0,
     alpha_f: float = 0.0,
     r0: FloatArray | None = None,
+    dense_below: int = 0,
 ) -> VaryingHistory:
     """Modal superposition over time-varying matrices, the basis following the configuration.
 
@@ -420,6 +475,9 @@ def modal_varying(
         factorization of K per step).
     alpha_m, alpha_f, r0
         As in :func:`direct_varying`.
+    dense_below
+        The static correction factors K with a dense Cholesky up to this many DOFs, else
+        SuperLU (default 0: always SuperLU).
 
     Returns
     -------
@@ -462,21 +520,19 @@ def modal_varying(
         two_xi_w = 2.0 * z * w
         w2 = w**2
         k_hat = (sc.wk * w2 if af else w2) + sc.wm + sc.wc * two_xi_w
-        mx = c.a0 * x + c.a2 * xd + c.a3 * xdd
-        cx = c.a1 * x + c.a4 * xd + c.a5 * xdd
+        mx = c.inertia_terms(x, xd, xdd)
+        cx = c.damping_terms(x, xd, xdd)
         if g_old is None:
             r_hat = f + mx + two_xi_w * cx
         else:
             r_hat = (1.0 - af) * f - phi.T @ g_old + (1.0 - am) * mx + (1.0 - af) * two_xi_w * cx
         x_new = r_hat / k_hat
-        xdd_new = c.a0 * (x_new - x) - c.a2 * xd - c.a3 * xdd
-        xd_new = xd + c.a6 * xdd + c.a7 * xdd_new
+        xd_new, xdd_new = c.advance(x, xd, xdd, x_new)
         u = phi @ x_new
         v = phi @ xd_new
         a = phi @ xdd_new
         if static_correction:
-            lu = spla.splu(sp.csc_matrix(m.K), permc_spec="MMD_AT_PLUS_A")
-            u = u + lu.solve(m.R) - phi @ (f / w**2)
+            u = u + _factor(m.K, dense_below)(m.R) - phi @ (f / w**2)
         if g_old is not None:
             # the new state's coordinates in this basis are x_new etc. (the static correction
             # is M-orthogonal to the modes: Φᵀ M (K⁻¹ R − Φ Ω⁻² Φᵀ R) = 0)
