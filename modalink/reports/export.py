@@ -146,10 +146,17 @@ def write_mode_gif(
     s = scale if scale is not None else (0.1 * size / peak if peak > 0 else 1.0)
     fig = plt.figure(figsize=(6, 5), dpi=80)
     ax = fig.add_subplot(projection="3d")
+    conn = np.asarray(mesh.conn)
+
+    def polyline(p: Any) -> Any:
+        """Every element as one segment of a single line, NaN between them (one artist to draw)."""
+        seg = np.full((conn.shape[0], 3, 3), np.nan)
+        seg[:, 0], seg[:, 1] = p[conn[:, 0]], p[conn[:, 1]]
+        return seg.reshape(-1, 3).T
+
     try:
-        for a, b in mesh.conn:
-            ax.plot(*x[[a, b]].T, color="0.75", lw=1)
-        lines = [ax.plot(*x[[a, b]].T, color="tab:blue", lw=2)[0] for a, b in mesh.conn]
+        ax.plot(*polyline(x), color="0.75", lw=1)
+        (line,) = ax.plot(*polyline(x), color="tab:blue", lw=2)
         f = float(analysis.modes.frequencies_hz[mode - 1])
         ax.set_title(f"mode {mode}: {f:.4g} Hz (scale {s:.3g})", fontsize=10)
         lim = x.mean(axis=0)
@@ -157,10 +164,8 @@ def write_mode_gif(
             setter(c - 0.6 * size, c + 0.6 * size)
 
         def draw(k: int) -> list[Any]:
-            y = x + s * math.cos(2 * math.pi * k / frames) * u
-            for line, (a, b) in zip(lines, mesh.conn, strict=True):
-                line.set_data_3d(*y[[a, b]].T)
-            return lines
+            line.set_data_3d(*polyline(x + s * math.cos(2 * math.pi * k / frames) * u))
+            return [line]
 
         anim = FuncAnimation(fig, draw, frames=frames, blit=False)
         target = Path(path)
