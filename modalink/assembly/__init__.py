@@ -3,7 +3,8 @@
 Also the checked scene (:class:`CheckedScene`, :func:`load_scene`): the scene data with the
 mechanism's assembly check done and ``at(theta)``, the elastic model at a crank angle. This
 layer imports :mod:`modalink.kinematics` (a configuration places the mesh by the rigid-body
-motion), never the reverse.
+motion), never the reverse. :mod:`modalink.assembly.parametric` is the moving model built once
+per scene and evaluated per position from constant sparse pieces (docs/theory.md §2.3).
 """
 
 from modalink.assembly.assemble import assemble, element_matrices
