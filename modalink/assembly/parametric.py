@@ -60,6 +60,7 @@ from modalink.assembly.configuration import _joint_constraints, configure
 from modalink.assembly.constraints import ConstraintSet, DofMap, build_transformation
 from modalink.assembly.mesh import Mesh, build_mesh
 from modalink.exceptions import InputError
+from modalink.kinematics.rotations import skew
 from modalink.scene.types import Scene
 from modalink.vocabulary import FloatArray
 
@@ -338,7 +339,7 @@ class ParametricModel:
         rot[nb] = np.eye(3)
         w = np.zeros((nb + 1, 3))
         w[:nb] = np.asarray(state.angular_velocities) / state.omega
-        drot = np.einsum("bij,bjk->bik", _skew(w), rot)
+        drot = np.einsum("bij,bjk->bik", skew(w), rot)
         kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(nb + 1, 9, 9)
         dkron = (
             np.einsum("bpa,bqc->bacpq", drot, rot) + np.einsum("bpa,bqc->bacpq", rot, drot)
@@ -451,18 +452,6 @@ def _differenced(scene: Scene, state: KinematicState) -> ParametricDerivatives:
     return ParametricDerivatives(
         pattern=_pattern(union.indices, union.indptr, plus.n), k_data=dk, m_data=dm
     )
-
-
-def _skew(v: FloatArray) -> FloatArray:
-    """Cross-product matrices ``[v]×`` of vectors ``(..., 3)``."""
-    out = np.zeros((*v.shape[:-1], 3, 3))
-    out[..., 0, 1] = -v[..., 2]
-    out[..., 0, 2] = v[..., 1]
-    out[..., 1, 0] = v[..., 2]
-    out[..., 1, 2] = -v[..., 0]
-    out[..., 2, 0] = -v[..., 1]
-    out[..., 2, 1] = v[..., 0]
-    return out
 
 
 def _expand(starts: IntArray, counts: IntArray) -> tuple[IntArray, IntArray]:
