@@ -55,7 +55,7 @@ from modalink.solvers.time.varying import (
     direct_varying,
     modal_varying,
 )
-from modalink.vocabulary import PATHS, PathName
+from modalink.vocabulary import PATHS, PathName, frozen
 
 __all__ = ["DampingModel", "SimulationResult", "damping_model", "integrator_from", "simulate"]
 
@@ -359,11 +359,8 @@ def _simulate(
             integrator = req.integrator  # both paths of a mechanism use the chosen method
     series = {}
     for k, name in enumerate(names):
-        col = np.array(hist_u[:, k], dtype=float)
-        col.setflags(write=False)
-        series[name] = col
-    t = np.array(hist_t, dtype=float)
-    t.setflags(write=False)
+        series[name] = frozen(hist_u[:, k])
+    t = frozen(hist_t)
     return SimulationResult(
         path=chosen,
         integrator=integrator,
