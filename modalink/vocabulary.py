@@ -27,12 +27,14 @@ __all__ = [
     "DEFAULT_INTEGRATOR",
     "DEFAULT_MODAL_COUNT",
     "DEFAULT_MODE_COUNT",
+    "DEFAULT_PATHS",
     "DEFAULT_SEED",
     "DEFAULT_SOLVER",
     "INTEGRATORS",
     "MASS_TYPES",
     "MODAL_INTEGRATIONS",
     "PATHS",
+    "REDUCTION_METHODS",
     "SOLVERS",
     "BeamTheory",
     "FloatArray",
@@ -40,6 +42,7 @@ __all__ = [
     "MassType",
     "ModalIntegration",
     "PathName",
+    "ReductionMethod",
     "SolverName",
     "frozen",
     "json_float",
@@ -67,8 +70,14 @@ INTEGRATORS: tuple[IntegratorName, ...] = get_args(IntegratorName)
 DEFAULT_INTEGRATOR: IntegratorName = "newmark"
 
 #: Solution paths of a transient (scene key ``[analysis.transient] paths``).
-PathName = Literal["direct", "modal"]
+PathName = Literal["direct", "modal", "reduced"]
 PATHS: tuple[PathName, ...] = get_args(PathName)
+#: The paths a transient runs when the scene names none (the reduced path needs its options).
+DEFAULT_PATHS: tuple[PathName, ...] = ("direct", "modal")
+
+#: Reduced-order bases of the ``reduced`` path (``[analysis.transient] reduced.method``).
+ReductionMethod = Literal["cycle-basis", "craig-bampton"]
+REDUCTION_METHODS: tuple[ReductionMethod, ...] = get_args(ReductionMethod)
 
 #: How the modal path integrates its uncoupled equations (``[analysis.transient.modal]``).
 ModalIntegration = Literal["newmark", "exact"]

@@ -13,12 +13,14 @@ Order, lowest first (a module may import its own layer and the layers below, nev
    Assembly imports kinematics (a configuration places the mesh by the rigid-body motion),
    never the reverse: one direction only;
 5. ``solvers``: eigen-solvers and time integrators (matrices in, results out);
-6. ``validation``: analytic references only; it imports layers 0-5, and only layers above it
+6. ``reduction``: reduced-order models of a moving mechanism (built from the parametrised
+   model with the eigen-solvers, evaluated per position; the steppers integrate them);
+7. ``validation``: analytic references only; it imports layers 0-6, and only layers above it
    (analyses, reports, cli) import it. (Below the solvers it could not use them, and a solver
    importing it would close a cycle.);
-7. ``analyses``: what a scene asks for, each returning an immutable result;
-8. ``reports``: output files and the HTML report;
-9. ``cli`` and the ``facade`` (``modalink/__init__.py``, ``modalink/__main__.py``): the top,
+8. ``analyses``: what a scene asks for, each returning an immutable result;
+9. ``reports``: output files and the HTML report;
+10. ``cli`` and the ``facade`` (``modalink/__init__.py``, ``modalink/__main__.py``): the top,
    composing every layer; they are peers (the CLI reads ``modalink.__version__``).
 
 How ``Scene.at`` obeys it: the scene layer's :class:`~modalink.scene.Scene` is plain data with
@@ -56,11 +58,12 @@ RANKS: dict[str, int] = {
     "kinematics": 3,
     "assembly": 4,
     "solvers": 5,
-    "validation": 6,
-    "analyses": 7,
-    "reports": 8,
-    "cli": 9,
-    "facade": 9,
+    "reduction": 6,
+    "validation": 7,
+    "analyses": 8,
+    "reports": 9,
+    "cli": 10,
+    "facade": 10,
 }
 #: Top-level modules (not subpackages) and their layer.
 MODULE_LAYERS: dict[str, str] = {

@@ -184,7 +184,9 @@ def test_vocabulary_values() -> None:
     # the spelling of docs/scene-format.md §1 (scene keys) and docs/cli.md §2 (CLI choices)
     assert vocabulary.SOLVERS == ("subspace", "arpack", "slepc", "dense")
     assert vocabulary.INTEGRATORS == ("newmark", "hht", "generalized-alpha", "central-difference")
-    assert vocabulary.PATHS == ("direct", "modal")
+    assert vocabulary.PATHS == ("direct", "modal", "reduced")
+    assert vocabulary.DEFAULT_PATHS == ("direct", "modal")
+    assert vocabulary.REDUCTION_METHODS == ("cycle-basis", "craig-bampton")
     assert vocabulary.DEFAULT_SOLVER in vocabulary.SOLVERS
     assert modalink.solvers.eigen.SOLVERS is vocabulary.SOLVERS
 

@@ -55,7 +55,7 @@ from modalink.solvers.time.varying import (
     direct_varying,
     modal_varying,
 )
-from modalink.vocabulary import PATHS, PathName, frozen
+from modalink.vocabulary import PATHS, PathName, frozen, json_float
 
 __all__ = ["DampingModel", "SimulationResult", "damping_model", "integrator_from", "simulate"]
 
@@ -151,6 +151,23 @@ class SimulationResult:
         Model assumptions and damping, in words.
     timings
         Seconds per phase where measured.
+    basis
+        The reduced path's basis (``method``, ``size``, ``offline_seconds`` and what the
+        method reports of itself), else ``None``.
+    online_seconds
+        The reduced path's integration time (``seconds`` less the offline basis), else ``None``.
+    error_indicator
+        The reduced path's a-posteriori error indicator (docs/theory.md), else ``None``.
+    warnings
+        What the run flags (e.g. an error indicator above its tolerance); empty when silent.
+    drive_torque
+        With ``forces = true`` on a mechanism: ``(n_steps + 1,)`` the moment about the drive
+        axis that the drive applies to its second body (N m), else ``None``.
+    joint_forces
+        With ``forces = true``: joint name -> ``(n_steps + 1, 3)`` force on the joint's second
+        body from its first, global axes (N), else ``None``.
+    peak_stress_pa
+        With ``forces = true``: element id -> the largest extreme-fibre ``|σ|`` over the run.
     """
 
     path: Path
@@ -167,10 +184,17 @@ class SimulationResult:
     damping: str
     initial: str
     timings: dict[str, float]
+    basis: dict[str, Any] | None = None
+    online_seconds: float | None = None
+    error_indicator: float | None = None
+    warnings: tuple[str, ...] = ()
+    drive_torque: NDArray[np.float64] | None = None
+    joint_forces: dict[str, NDArray[np.float64]] | None = None
+    peak_stress_pa: dict[int, float] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``modalink simulate --json`` document (docs/cli.md §2.4)."""
-        return {
+        doc = {
             "path": self.path,
             "integrator": self.integrator,
             "dt": self.dt,
@@ -186,6 +210,21 @@ class SimulationResult:
             "initial": self.initial,
             "timings": self.timings,
         }
+        if self.basis is not None:
+            doc["basis"] = dict(self.basis)
+        if self.online_seconds is not None:
+            doc["online_seconds"] = self.online_seconds
+        if self.error_indicator is not None:
+            doc["error_indicator"] = json_float(self.error_indicator)
+        if self.warnings:
+            doc["warnings"] = list(self.warnings)
+        if self.drive_torque is not None:
+            doc["drive_torque"] = self.drive_torque.tolist()
+        if self.joint_forces is not None:
+            doc["joint_forces"] = {k: v.tolist() for k, v in self.joint_forces.items()}
+        if self.peak_stress_pa is not None:
+            doc["peak_stress_pa"] = {str(k): v for k, v in self.peak_stress_pa.items()}
+        return doc
 
     def to_text(self) -> str:
         """A short human summary: per series its extreme values."""
@@ -315,7 +354,12 @@ def simulate(
         raise InputError(f"{scene.file}: simulate needs an [analysis.transient] table")
     chosen: Path = path if path is not None else req.paths[0]
     if chosen not in PATHS:
-        raise InputError(f"{fn}: path: expected 'direct' or 'modal', got {chosen!r}")
+        raise InputError(f"{fn}: path: expected 'direct', 'modal' or 'reduced', got {chosen!r}")
+    if chosen == "reduced" and scene.mechanism is None:
+        raise InputError(
+            f"{scene.file}: path 'reduced': the reduced path reduces a moving mechanism; a fixed "
+            "structure's reduced model is the 'modal' path"
+        )
     if initial is not None:
         require_choice(fn, "initial", initial, ("rest", "static"))
     require_choice(fn, "assembly", assembly, ("parametric", "per-step"))
@@ -450,6 +494,10 @@ def _moving(
             f"{scene.file}: analysis.transient.integrator: {req.integrator!r} is explicit and "
             "only conditionally stable, which the moving-mechanism stepper does not support; "
             "use 'newmark', 'hht' or 'generalized-alpha'"
+        )
+    if path == "reduced":
+        raise InputError(
+            f"{scene.file}: analysis.transient.paths: the reduced path is not built yet"
         )
     integrator = integrator_from(req)
     beta, gamma = integrator.beta, integrator.gamma

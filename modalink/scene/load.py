@@ -39,6 +39,7 @@ from modalink.scene.types import (
     ModesAnalysis,
     OutputRequest,
     PointMass,
+    ReducedOptions,
     RigidLink,
     Scene,
     Section,
@@ -52,11 +53,13 @@ from modalink.vocabulary import (
     DEFAULT_INTEGRATOR,
     DEFAULT_MODAL_COUNT,
     DEFAULT_MODE_COUNT,
+    DEFAULT_PATHS,
     DEFAULT_SOLVER,
     INTEGRATORS,
     MASS_TYPES,
     MODAL_INTEGRATIONS,
     PATHS,
+    REDUCTION_METHODS,
     SOLVERS,
 )
 
@@ -955,13 +958,15 @@ class _SceneBuilder:
             raise t.error("alpha", f"HHT alpha must lie in [-1/3, 0], got {alpha!r}")
         if not 0.0 <= rho_inf <= 1.0:
             raise t.error("rho_inf", f"rho_inf must lie in [0, 1], got {rho_inf!r}")
-        paths_raw = t.raw("paths", list(PATHS))
+        paths_raw = t.raw("paths", list(DEFAULT_PATHS))
         if (
             not isinstance(paths_raw, list)
             or not paths_raw
             or any(p not in PATHS for p in paths_raw)
         ):
-            raise t.error("paths", f"expected a list of 'direct'/'modal', got {_fmt(paths_raw)}")
+            raise t.error(
+                "paths", f"expected a list of 'direct'/'modal'/'reduced', got {_fmt(paths_raw)}"
+            )
         modal = ModalOptions()
         if t.has("modal"):
             mt = t.table("modal")
@@ -980,6 +985,15 @@ class _SceneBuilder:
             mt.finish()
         else:
             t.used.add("modal")
+        reduced = self._reduced(t) if t.has("reduced") else ReducedOptions()
+        t.used.add("reduced")
+        if "reduced" in paths_raw and mechanism is None:
+            raise t.error(
+                "paths",
+                "the 'reduced' path reduces a moving mechanism and needs a [mechanism]; a fixed "
+                "structure's reduced model is the 'modal' path",
+            )
+        forces = t.boolean("forces", False)
         outputs = []
         for ot in t.tables("outputs"):
             nid = self._node_ref(ot, "node", nodes)
@@ -1002,4 +1016,38 @@ class _SceneBuilder:
             paths=tuple(dict.fromkeys(paths_raw)),
             modal=modal,
             outputs=tuple(outputs),
+            reduced=reduced,
+            forces=forces,
+        )
+
+    def _reduced(self, t: _Table) -> ReducedOptions:
+        rt = t.table("reduced")
+        method = rt.string("method", REDUCTION_METHODS[0], choices=REDUCTION_METHODS)
+        size_raw = rt.raw("size", None if rt.has("tolerance") else 30)
+        if (
+            size_raw is not None
+            and size_raw != "all"
+            and (isinstance(size_raw, bool) or not isinstance(size_raw, int) or size_raw < 1)
+        ):
+            raise rt.error("size", f"expected an integer >= 1 or 'all', got {_fmt(size_raw)}")
+        tolerance = rt.number("tolerance", 1e-6, positive=True)
+        if tolerance >= 1.0:
+            raise rt.error("tolerance", f"a relative POD cut must lie in (0, 1), got {tolerance!r}")
+        samples = rt.integer("samples", 24, minimum=2)
+        interior_raw = rt.raw("interior_modes", 8)
+        if interior_raw != "all" and (
+            isinstance(interior_raw, bool) or not isinstance(interior_raw, int) or interior_raw < 0
+        ):
+            raise rt.error(
+                "interior_modes", f"expected an integer >= 0 or 'all', got {_fmt(interior_raw)}"
+            )
+        indicator = rt.number("indicator_tolerance", 1e-2, positive=True)
+        rt.finish()
+        return ReducedOptions(
+            method=method,  # type: ignore[arg-type]
+            size=size_raw,
+            tolerance=tolerance,
+            samples=samples,
+            interior_modes=interior_raw,
+            indicator_tolerance=indicator,
         )

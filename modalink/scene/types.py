@@ -20,13 +20,14 @@ from modalink.vocabulary import (
     DEFAULT_INTEGRATOR,
     DEFAULT_MODAL_COUNT,
     DEFAULT_MODE_COUNT,
+    DEFAULT_PATHS,
     DEFAULT_SOLVER,
-    PATHS,
     BeamTheory,
     IntegratorName,
     MassType,
     ModalIntegration,
     PathName,
+    ReductionMethod,
     SolverName,
 )
 
@@ -47,6 +48,7 @@ __all__ = [
     "Material",
     "Mechanism",
     "ModalOptions",
+    "ReducedOptions",
     "ModelOptions",
     "ModesAnalysis",
     "OutputRequest",
@@ -332,6 +334,38 @@ class ModalOptions:
 
 
 @dataclass(frozen=True, slots=True)
+class ReducedOptions:
+    """Options of the reduced-order path of a transient (``[analysis.transient] reduced``).
+
+    Attributes
+    ----------
+    method
+        ``"cycle-basis"`` (one basis for the whole crank cycle) or ``"craig-bampton"``
+        (component modes per body).
+    size
+        Cycle basis: the number of basis vectors, or ``"all"`` (every free DOF: the reduced
+        path then solves the direct path's equations); ``None`` chooses it by ``tolerance``.
+    tolerance
+        Cycle basis: the relative POD singular-value cut that chooses the size when ``size``
+        is ``None``.
+    samples
+        Cycle basis: crank positions per revolution at which modes and load responses are
+        sampled.
+    interior_modes
+        Craig–Bampton: fixed-interface modes kept per body, or ``"all"``.
+    indicator_tolerance
+        A run whose error indicator exceeds this says so (a warning in its result).
+    """
+
+    method: ReductionMethod = "cycle-basis"
+    size: int | Literal["all"] | None = 30
+    tolerance: float = 1e-6
+    samples: int = 24
+    interior_modes: int | Literal["all"] = 8
+    indicator_tolerance: float = 1e-2
+
+
+@dataclass(frozen=True, slots=True)
 class OutputRequest:
     """Node DOFs whose time histories are written."""
 
@@ -351,9 +385,11 @@ class TransientAnalysis:
     beta: float = 0.25
     alpha: float = -0.05
     rho_inf: float = 0.8
-    paths: tuple[PathName, ...] = PATHS
+    paths: tuple[PathName, ...] = DEFAULT_PATHS
     modal: ModalOptions = field(default_factory=ModalOptions)
     outputs: tuple[OutputRequest, ...] = ()
+    reduced: ReducedOptions = field(default_factory=ReducedOptions)
+    forces: bool = False
 
 
 @dataclass(frozen=True, slots=True)

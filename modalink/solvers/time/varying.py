@@ -62,6 +62,7 @@ from modalink.vocabulary import FloatArray
 __all__ = [
     "DENSE_MAX_DOFS",
     "ModalBasis",
+    "Observer",
     "StepMatrices",
     "VaryingHistory",
     "dense_step_modes",
@@ -124,6 +125,10 @@ class VaryingHistory:
     timings: dict[str, float]
     modes_used: int = 0
 
+
+#: ``(step, t, U, U̇, Ü)`` after each step (and with step 0 for the initial state): a hook for
+#: what a caller derives from the whole state (a reduced path's outputs, forces, indicators)
+Observer = Callable[[int, float, FloatArray, FloatArray, FloatArray], None]
 
 #: slack of the comparisons of the generalized-alpha stability conditions
 _EPS = 1e-12
@@ -333,6 +338,21 @@ def dense_step_modes(
     return np.asarray(phi), np.sqrt(lam)
 
 
+def _observer(observe: Observer | None, timings: dict[str, float]) -> Observer:
+    """``observe`` timed into ``timings["observe"]``, or a no-op."""
+    if observe is None:
+        return lambda step, t, u, v, a: None
+    timings["observe"] = 0.0
+    hook = observe
+
+    def timed(step: int, t: float, u: FloatArray, v: FloatArray, a: FloatArray) -> None:
+        t0 = time.perf_counter()
+        hook(step, t, u, v, a)
+        timings["observe"] += time.perf_counter() - t0
+
+    return timed
+
+
 def _finite(u: FloatArray, t: float) -> None:
     if not np.all(np.isfinite(u)):
         raise NumericalError(f"the response became non-finite at t = {t:.6g} s")
@@ -352,6 +372,7 @@ def direct_varying(
     alpha_f: float = 0.0,
     r0: FloatArray | None = None,
     dense_below: int = DENSE_MAX_DOFS,
+    observe: Observer | None = None,
 ) -> VaryingHistory:
     """Direct generalized-alpha over time-varying matrices (K̂ refactored every step).
 
@@ -382,6 +403,9 @@ def direct_varying(
     dense_below
         Models up to this many DOFs factor K̂ with a dense Cholesky (default
         :data:`DENSE_MAX_DOFS`; 0: always SuperLU).
+    observe
+        Called with ``(step, t, U, U̇, Ü)`` for the initial state (step 0) and after every
+        step (:data:`Observer`); its time counts in ``timings["observe"]``.
 
     Returns
     -------
@@ -400,6 +424,8 @@ def direct_varying(
     start = time.perf_counter()
     m0 = _start_matrices(system_at, r0, sc)
     g_old = None if m0 is None else _old_forces(sc, m0, u, v, a)
+    observed = _observer(observe, timings)
+    observed(0, 0.0, u, v, a)
     for step in range(1, n_steps + 1):
         t = step * dt
         t0 = time.perf_counter()
@@ -427,6 +453,7 @@ def direct_varying(
         timings["matrices"] += t1 - t0
         timings["factor"] += t2 - t1
         timings["solve"] += t3 - t2
+        observed(step, t, u, v, a)
     return VaryingHistory(
         t=np.arange(n_steps + 1, dtype=np.float64) * dt,
         u=out,
@@ -451,6 +478,7 @@ def modal_varying(
     alpha_f: float = 0.0,
     r0: FloatArray | None = None,
     dense_below: int = 0,
+    observe: Observer | None = None,
 ) -> VaryingHistory:
     """Modal superposition over time-varying matrices, the basis following the configuration.
 
@@ -478,6 +506,8 @@ def modal_varying(
     dense_below
         The static correction factors K with a dense Cholesky up to this many DOFs, else
         SuperLU (default 0: always SuperLU).
+    observe
+        As in :func:`direct_varying` (the full-space state ``U = Φ x`` + correction).
 
     Returns
     -------
@@ -502,6 +532,8 @@ def modal_varying(
         basis = modes_at(m0, None)
         x0, xd0, xdd0 = (basis.shapes.T @ (m0.M @ y) for y in (u, v, a))
         g_old = _modal_old_forces(sc, m0, basis, x0, xd0, xdd0)
+    observed = _observer(observe, timings)
+    observed(0, 0.0, u, v, a)
     k = 0
     for step in range(1, n_steps + 1):
         t = step * dt
@@ -543,6 +575,7 @@ def modal_varying(
         timings["matrices"] += t1 - t0
         timings["modes"] += t2 - t1
         timings["solve"] += t3 - t2
+        observed(step, t, u, v, a)
     return VaryingHistory(
         t=np.arange(n_steps + 1, dtype=np.float64) * dt,
         u=out,
