@@ -177,6 +177,26 @@ def test_harmonic_form_of_a_beam_turning_about_a_fixed_axis() -> None:
             assert miss > 1e-2
 
 
+@pytest.mark.parametrize("name", ["paper", "fourbar-links", "slider-crank"])
+def test_element_matrices_and_raw_displacements_equal_fresh_assembly(name: str) -> None:
+    """The per-element global blocks and ``T(θ) U`` that force recovery reads, at 8 angles."""
+    from modalink.assembly.assemble import element_matrices
+
+    scene = SCENES[name]()
+    model = parametric_model(scene)
+    kin = MechanismSolver(scene, SolverOptions(tolerance=CLOSURE))
+    rng = np.random.default_rng(11)
+    for state in kin.sweep(np.sort(rng.uniform(0.0, 2.0 * math.pi, 8))):
+        config = scene.at(state.theta, kinematic_state=state)
+        u = rng.standard_normal(model.n)
+        assert _rel(model.raw_displacements(state, u), config.transformation.T @ u) < TOL
+        k, m, dofs = model.element_matrices(state)
+        k_ref, m_ref, _ = element_matrices(config.mesh, scene.model)
+        assert np.array_equal(dofs, config.transformation.element_dofs)
+        assert _rel(k, k_ref) < TOL
+        assert _rel(m, m_ref) < TOL
+
+
 def test_uncovered_mechanism_falls_back_with_a_reason() -> None:
     """A guide listed with its moving body first turns with that body: not affine, fallback."""
     text = (KIN / "slider_crank.toml").read_text()

@@ -369,6 +369,77 @@ class ParametricModel:
             dmd += np.bincount(out, w0 * dm_vals[src] + w1 * m_vals[src], minlength=nnz)
         return ParametricDerivatives(pattern=d["pattern"], k_data=dkd, m_data=dmd)
 
+    def raw_displacements(self, state: KinematicState, u: FloatArray) -> FloatArray:
+        """The raw DOFs ``T(θ) U`` of free-DOF vectors (or ``(n, k)`` columns) at ``state``.
+
+        The raw DOFs are six per mesh node and three per hinged element end (the DOFs that
+        ``element_dofs`` of :meth:`element_matrices` index), so element end displacements are
+        ``raw[element_dofs]``.
+        """
+        u = np.asarray(u, dtype=float)
+        if not self.exact:
+            config = configure(self.scene, state.theta, kinematic_state=state)
+            out_f: FloatArray = np.asarray(config.transformation.T @ u)
+            return out_f
+        d = self._data
+        t_data = self._t_data(state, self._rotations(state))
+        t_mat = sp.csr_matrix((t_data, (d["t_rows"], d["t_cols"])), shape=(d["n_raw"], self.n))
+        out: FloatArray = np.asarray(t_mat @ u)
+        return out
+
+    def element_matrices(
+        self, state: KinematicState
+    ) -> tuple[FloatArray, FloatArray, NDArray[Any]]:
+        """Every element's stiffness and mass in global axes at ``state``, and its raw DOFs.
+
+        Returns
+        -------
+        k, m, element_dofs
+            ``(E, 12, 12)``, ``(E, 12, 12)`` (the mesh's element order) and the ``(E, 12)``
+            indices of each element's end DOFs into the raw DOFs of
+            :meth:`raw_displacements`. Point masses are not element entries.
+        """
+        if not self.exact:
+            config = configure(self.scene, state.theta, kinematic_state=state)
+            k_e, m_e, _ = element_matrices(config.mesh, self.scene.model)
+            return k_e, m_e, config.transformation.element_dofs
+        d = self._data
+        kron = self._kron(self._rotations(state))
+        nb = d["n_bodies"]
+        with _one_blas_thread(d["n_blk"] >= _ONE_THREAD_ENTRIES):
+            k_vals = np.concatenate(
+                [(k0 if b == nb else k0 @ kron[b]).reshape(-1) for b, k0 in d["k_groups"]]
+            )
+            m_vals = np.concatenate(
+                [(m0 if b == nb else m0 @ kron[b]).reshape(-1) for b, m0 in d["m_groups"]]
+            )
+        pos = d["blk_pos"]
+        n_el = pos.size // 144
+        return (
+            k_vals[pos].reshape(n_el, 12, 12),
+            m_vals[pos].reshape(n_el, 12, 12),
+            d["element_dofs"],
+        )
+
+    def _rotations(self, state: KinematicState) -> FloatArray:
+        """Each body's rotation from its θ0 pose, and the identity for the ground last."""
+        d = self._data
+        if state.layout.body_names != d["names"]:
+            raise InputError(
+                f"{self.scene.file}: the kinematic state's bodies {list(state.layout.body_names)} "
+                f"are not this mechanism's {list(d['names'])}"
+            )
+        nb = d["n_bodies"]
+        rot = np.empty((nb + 1, 3, 3))
+        rot[:nb] = state.rotations
+        rot[nb] = np.eye(3)
+        return rot
+
+    @staticmethod
+    def _kron(rot: FloatArray) -> FloatArray:
+        """``R_b ⊗ R_b`` per body as ``(B + 1, 9, 9)`` (the sub-block map ``k -> R k Rᵀ``)."""
+        return np.einsum("bpa,bqc->bacpq", rot, rot).reshape(rot.shape[0], 9, 9)
+
     def _dt_data(self, state: KinematicState, drot: FloatArray) -> FloatArray:
         """dT/dθ on T's pattern (zero where T does not move)."""
         d = self._data
@@ -709,6 +780,8 @@ def parametric_model(scene: Scene) -> ParametricModel:
         "n_raw": n_raw,
         "rows_e": rows_layout,
         "cols_e": cols_layout,
+        "blk_pos": blk_pos,
+        "element_dofs": edofs,
         "rot_dofs": edofs[:, [3, 4, 5, 9, 10, 11]].reshape(-1, 2, 3),
         "gravity": np.asarray(scene.model.gravity, dtype=float),
         "loads": loads,

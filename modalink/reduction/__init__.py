@@ -49,6 +49,13 @@ class ReducedModel(Protocol):
         """``V(θ)`` as a dense ``(n, r)`` array over the free DOFs of the full model."""
         ...
 
+    def transfer(self, old: KinematicState, new: KinematicState) -> FloatArray | None:
+        """``P`` carrying coordinates of the basis at ``old`` into the basis at ``new``.
+
+        ``None`` for a basis that does not change with the configuration (the cycle basis).
+        """
+        ...
+
     def describe(self) -> dict[str, Any]:
         """The JSON ``basis`` document: at least ``method``, ``size`` and ``offline_seconds``."""
         ...

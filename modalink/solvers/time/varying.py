@@ -373,6 +373,7 @@ def direct_varying(
     r0: FloatArray | None = None,
     dense_below: int = DENSE_MAX_DOFS,
     observe: Observer | None = None,
+    transfer: Callable[[int, float], FloatArray | None] | None = None,
 ) -> VaryingHistory:
     """Direct generalized-alpha over time-varying matrices (K̂ refactored every step).
 
@@ -406,6 +407,12 @@ def direct_varying(
     observe
         Called with ``(step, t, U, U̇, Ü)`` for the initial state (step 0) and after every
         step (:data:`Observer`); its time counts in ``timings["observe"]``.
+    transfer
+        For coordinates whose basis changes with the configuration (a reduced basis that turns
+        with the bodies): ``(step, t) -> P`` (or ``None``: unchanged), called after
+        ``system_at(t)``; the previous state's coordinates are carried into the new basis as
+        ``P U₀``, ``P U̇₀``, ``P Ü₀`` before the step. Newmark only (``alpha_m = alpha_f =
+        0``): the α-methods' share of the previous balance would need its own transfer.
 
     Returns
     -------
@@ -420,6 +427,11 @@ def direct_varying(
     """
     sc, S, (u, v, a), out = _start(u0, v0, a0, dt, n_steps, outputs, beta, gamma, alpha_m, alpha_f)
     c, am, af = sc.c, sc.alpha_m, sc.alpha_f
+    if transfer is not None and (am or af):
+        raise InputError(
+            "a basis that changes with the configuration is carried by Newmark only "
+            f"(alpha_m = alpha_f = 0), got alpha_m = {am!r}, alpha_f = {af!r}"
+        )
     timings = {"matrices": 0.0, "factor": 0.0, "solve": 0.0}
     start = time.perf_counter()
     m0 = _start_matrices(system_at, r0, sc)
@@ -430,6 +442,10 @@ def direct_varying(
         t = step * dt
         t0 = time.perf_counter()
         m = system_at(t)
+        if transfer is not None:
+            P = transfer(step, t)
+            if P is not None:
+                u, v, a = P @ u, P @ v, P @ a
         t1 = time.perf_counter()
         k_hat = _effective(m, sc.wk if af else 1.0, sc.wm, sc.wc)
         wm = c.inertia_terms(u, v, a)
