@@ -19,6 +19,7 @@ Events between tracked curves ``a`` and ``b``:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -35,6 +36,12 @@ from modalink.analyses._entry import (
     require_int,
     require_number,
     require_scene,
+)
+from modalink.analyses.resonance import (
+    DEFAULT_RESONANCE_MARGIN,
+    ResonanceMap,
+    crank_frequency_hz,
+    resonance_map,
 )
 from modalink.analyses.slopes import frequency_slopes
 from modalink.assembly.configuration import configure
@@ -127,6 +134,8 @@ class SweepResult:
         Wall time of the whole sweep.
     solver, warm_start, assumptions, damping
         How it was computed and what the model assumes.
+    resonance
+        The tracked curves against the crank-order lines (:mod:`modalink.analyses.resonance`).
     """
 
     angles_deg: NDArray[np.float64]
@@ -146,6 +155,7 @@ class SweepResult:
     solver: str
     warm_start: bool
     assumptions: str
+    resonance: ResonanceMap | None = None
 
     @property
     def count(self) -> int:
@@ -174,7 +184,22 @@ class SweepResult:
             "solver": self.solver,
             "warm_start": self.warm_start,
             "assumptions": self.assumptions,
+            **self._resonance_json(),
         }
+
+    def _resonance_json(self) -> dict[str, Any]:
+        if self.resonance is None:
+            return {}
+        r = self.resonance
+        doc: dict[str, Any] = {
+            "resonances": r.to_json(),
+            "crank_hz": r.crank_hz,
+            "resonance_margin": r.margin,
+            "max_order": r.max_order,
+        }
+        if r.note:
+            doc["resonance_note"] = r.note
+        return doc
 
     def extremes(self) -> list[dict[str, float]]:
         """Per tracked curve: its minimum and maximum, its steepest slope, and where they occur.
@@ -226,7 +251,25 @@ class SweepResult:
             f"{'all ok' if self.sturm_ok.all() else 'FAILED at some angles'}; "
             f"{int(self.iterations.sum())} iterations in total, {self.seconds:.2f} s"
         )
+        lines.extend(_resonance_text(self.resonance))
         return "\n".join(lines)
+
+
+def _resonance_text(r: ResonanceMap | None, shown: int = 10) -> list[str]:
+    """The resonance risks in words (the ``shown`` closest)."""
+    if r is None:
+        return []
+    if r.crank_hz == 0.0:
+        return [f"  resonances: {r.note}"]
+    head = (
+        f"  resonances (crank {r.crank_hz:.4g} Hz, orders 1..{r.max_order}, margin "
+        f"{100 * r.margin:g} %): {len(r.resonances) or 'none'}"
+    )
+    lines = [head + (f"; {r.note}" if r.note else "")]
+    lines += [f"    {x.describe()}" for x in r.resonances[:shown]]
+    if len(r.resonances) > shown:
+        lines.append(f"    ... and {len(r.resonances) - shown} more (--json, -o DIR)")
+    return lines
 
 
 def sweep_angles(start_deg: float, stop_deg: float, step_deg: float) -> NDArray[np.float64]:
@@ -253,6 +296,7 @@ def sweep(
     tolerance: float = 1e-10,
     seed: int = DEFAULT_SEED,
     progress: Progress | None = None,
+    resonance_margin: float | None = None,
 ) -> SweepResult:
     """Natural frequencies of a mechanism per crank position, tracked by MAC.
 
@@ -275,6 +319,9 @@ def sweep(
         Seed of the random start vectors.
     progress
         Called as ``progress(done, total)`` after each position.
+    resonance_margin
+        Relative margin of a resonance approach (default the scene's
+        ``resonance_margin``, else 0.05; :mod:`modalink.analyses.resonance`).
 
     Returns
     -------
@@ -301,6 +348,12 @@ def sweep(
     seed = require_int(fn, "seed", seed, minimum=0)
     if not isinstance(warm_start, bool):
         raise InputError(f"{fn}: warm_start: expected True or False, got {warm_start!r}")
+    if resonance_margin is None:  # the scene's value is checked when it is read
+        margin = req.resonance_margin if req else DEFAULT_RESONANCE_MARGIN
+    else:
+        margin = require_number(fn, "resonance_margin", resonance_margin)
+        if not 0.0 <= margin < 1.0:
+            raise InputError(f"{fn}: resonance_margin: must lie in [0, 1), got {margin!r}")
     if progress is not None and not callable(progress):
         raise InputError(f"{fn}: progress: expected a callable or None, got {progress!r}")
     if stop_deg < start_deg:
@@ -335,7 +388,7 @@ def sweep(
     states = MechanismSolver(scene).sweep(np.radians(angles), omega=1.0, epsilon=0.0)
     with small_model_threads(n_free), in_scene(scene, "analysis.sweep"):
         model = parametric_model(scene)
-        return _sweep_loop(
+        result = _sweep_loop(
             scene,
             model,
             angles,
@@ -349,6 +402,21 @@ def sweep(
             progress,
             t0,
         )
+    return _with_resonance(scene, result, margin)
+
+
+def _with_resonance(scene: Scene, result: SweepResult, margin: float) -> SweepResult:
+    """The sweep with its resonance map against the drive's crank-order lines."""
+    assert scene.mechanism is not None
+    drive = scene.mechanism.drive
+    note = ""
+    if drive.epsilon != 0.0 and drive.omega != 0.0:
+        note = f"the crank accelerates (epsilon = {drive.epsilon:g}): orders of omega"
+    f0 = crank_frequency_hz(drive.omega)
+    found = resonance_map(
+        result.angles_deg, result.frequencies_hz, result.slopes_hz_per_deg, f0, margin, note=note
+    )
+    return dataclasses.replace(result, resonance=found)
 
 
 def _sweep_loop(

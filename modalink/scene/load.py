@@ -920,9 +920,14 @@ class _SceneBuilder:
             stop_deg=t.number("stop_deg", 357.0),
             step_deg=t.number("step_deg", 3.0, positive=True),
             count=t.integer("count", DEFAULT_MODE_COUNT, minimum=1),
+            resonance_margin=t.number("resonance_margin", 0.05, nonnegative=True),
         )
         if s.stop_deg < s.start_deg:
             raise t.error("stop_deg", f"{s.stop_deg!r} is below start_deg {s.start_deg!r}")
+        if s.resonance_margin >= 1.0:
+            raise t.error(
+                "resonance_margin", f"must be < 1 (a relative distance), got {s.resonance_margin!r}"
+            )
         return s
 
     def _transient(

@@ -316,12 +316,17 @@ class ModesAnalysis:
 
 @dataclass(frozen=True, slots=True)
 class SweepAnalysis:
-    """``[analysis.sweep]``: frequencies per crank position (angles in degrees)."""
+    """``[analysis.sweep]``: frequencies per crank position (angles in degrees).
+
+    ``resonance_margin`` is the relative distance from a crank-order line within which a
+    tracked curve's closest approach is listed as a resonance risk (docs/theory.md §7.1).
+    """
 
     start_deg: float = 0.0
     stop_deg: float = 357.0
     step_deg: float = 3.0
     count: int = DEFAULT_MODE_COUNT
+    resonance_margin: float = 0.05
 
 
 @dataclass(frozen=True, slots=True)
