@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from modalink.analyses.run import RunResult
+from modalink.analyses.sweep import SweepResult
 from modalink.assembly.configuration import configure
 from modalink.reports.files import staged_folder, write_text
 from modalink.reports.sweep import write_sweep
@@ -192,7 +193,35 @@ def _sweep(result: RunResult, files: dict[str, Path]) -> str:
         f"{s.max_residual.max():.2e}; Sturm checks "
         f"{'all passed' if s.sturm_ok.all() else 'FAILED'}. Data: "
         f"<code>{_e(files['sweep_csv'].name)}</code>, <code>{_e(files['sweep_json'].name)}"
-        "</code>.</p>"
+        "</code>.</p>" + _resonances(s, files)
+    )
+
+
+def _resonances(s: SweepResult, files: dict[str, Path], shown: int = 10) -> str:
+    """The sweep's resonance risks: the ``shown`` closest to a crank-order line."""
+    r = s.resonance
+    if r is None:
+        return ""
+    if r.crank_hz == 0.0:
+        return f"<h3>Resonance risks</h3><p>None computed: {_e(r.note)}.</p>"
+    rows = [
+        [x.mode, f"{x.order}×", x.kind, f"{x.angle_deg:.4g}", f"{x.frequency_hz:.4f}",
+         f"{100 * x.margin:.2f} %"]
+        for x in r.resonances[:shown]
+    ]  # fmt: skip
+    more = len(r.resonances) - len(rows)
+    where = f"<code>{_e(files['sweep_resonances'].name)}</code>" if more > 0 else ""
+    return (
+        "<h3>Resonance risks</h3>"
+        f"<p>Crank frequency f₀ = {r.crank_hz:.4f} Hz; the dashed lines of the plot are its "
+        f"orders k·f₀ (k = 1..{r.max_order}). Curves crossing a line (margin 0) or within "
+        f"{100 * r.margin:g} % of one{_e('; ' + r.note) if r.note else ''}:</p>"
+        + (
+            _table(["mode", "order", "kind", "at θ (°)", "frequency (Hz)", "margin"], rows)
+            if rows
+            else "<p>none.</p>"
+        )
+        + (f"<p>{more} more in {where}.</p>" if more > 0 else "")
     )
 
 

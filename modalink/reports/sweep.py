@@ -1,14 +1,33 @@
-"""Output files of a frequency sweep: CSV, JSON, a PNG plot and a markdown summary."""
+"""Output files of a frequency sweep: CSV, JSON, a PNG plot and a markdown summary.
+
+The resonance map (:mod:`modalink.analyses.resonance`) adds ``resonances.csv``, a section of
+the markdown and the crank-order lines with the risks on the plot.
+"""
 
 from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import Any
 
+from modalink.analyses.resonance import ResonanceMap
 from modalink.analyses.sweep import SweepResult
 from modalink.reports.files import atomic_path, write_json, write_text
 
-__all__ = ["plot_sweep", "sweep_csv", "sweep_markdown", "write_sweep"]
+__all__ = [
+    "plot_sweep",
+    "resonance_csv",
+    "resonance_markdown",
+    "sweep_csv",
+    "sweep_markdown",
+    "write_sweep",
+]
+
+# order lines drawn on the plot at most (the lowest), and labelled at most
+MAX_DRAWN_ORDERS = 60
+MAX_LABELLED_ORDERS = 20
+# rows of the resonance table in the markdown (the closest; all of them are in the CSV)
+MARKDOWN_RESONANCES = 20
 
 
 def sweep_csv(result: SweepResult) -> str:
@@ -66,6 +85,55 @@ def sweep_markdown(result: SweepResult, title: str = "") -> str:
     else:
         lines.append("No crossings or veerings among the tracked curves.")
     lines.append("")
+    if result.resonance is not None:
+        lines.append(resonance_markdown(result.resonance))
+    return "\n".join(lines)
+
+
+def resonance_csv(r: ResonanceMap, assumptions: str = "") -> str:
+    """One row per resonance risk, closest first: mode, order, kind, angle, frequency, margin."""
+    buf = io.StringIO()
+    if assumptions:
+        buf.write(f"# {assumptions}\n")
+    buf.write(
+        f"# crank frequency {r.crank_hz:.10g} Hz, orders 1..{r.max_order}, margin {r.margin:g}"
+        f"{'; ' + r.note if r.note else ''}\n"
+    )
+    buf.write("mode,order,kind,angle_deg,frequency_hz,margin\n")
+    for x in r.resonances:
+        buf.write(
+            f"{x.mode},{x.order},{x.kind},{x.angle_deg:.10g},{x.frequency_hz:.10g},{x.margin:.6g}\n"
+        )
+    return buf.getvalue()
+
+
+def resonance_markdown(r: ResonanceMap, rows: int = MARKDOWN_RESONANCES) -> str:
+    """The markdown section of the resonance risks (the ``rows`` closest)."""
+    lines = ["## Resonance risks", ""]
+    if r.crank_hz == 0.0:
+        lines += [f"None computed: {r.note}.", ""]
+        return "\n".join(lines)
+    lines += [
+        f"Crank frequency f₀ = {r.crank_hz:.4f} Hz; order lines k·f₀ for k = 1..{r.max_order}; "
+        f"a curve within {100 * r.margin:g} % of a line (relative to k·f₀) is listed with its "
+        f"margin, a crossing with margin 0{'; ' + r.note if r.note else ''}.",
+        "",
+    ]
+    if not r.resonances:
+        lines += ["No tracked curve crosses or approaches an order line.", ""]
+        return "\n".join(lines)
+    lines += [
+        "| mode | order | kind | at θ (°) | frequency (Hz) | margin |",
+        "|---:|---:|---|---:|---:|---:|",
+    ]
+    for x in r.resonances[:rows]:
+        lines.append(
+            f"| {x.mode} | {x.order}× | {x.kind} | {x.angle_deg:.4g} | {x.frequency_hz:.4f} | "
+            f"{100 * x.margin:.2f} % |"
+        )
+    lines.append("")
+    if len(r.resonances) > rows:
+        lines += [f"{len(r.resonances) - rows} more in `resonances.csv`.", ""]
     return "\n".join(lines)
 
 
@@ -92,6 +160,8 @@ def plot_sweep(result: SweepResult, path: str | Path, title: str = "") -> Path:
         ax.set_xlabel("crank angle θ (°)")
         ax.set_ylabel("natural frequency (Hz)")
         ax.set_xlim(result.angles_deg[0], result.angles_deg[-1])
+        if result.resonance is not None:
+            _draw_resonance(ax, result.resonance)
         ax.set_title(title or "Natural frequencies per crank position", fontsize=11)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, ncol=2, loc="upper left", bbox_to_anchor=(1.0, 1.0))
@@ -105,12 +175,46 @@ def plot_sweep(result: SweepResult, path: str | Path, title: str = "") -> Path:
     return target
 
 
+def _draw_resonance(ax: Any, r: ResonanceMap) -> None:
+    """The crank-order lines (dashed, labelled k×) and the resonance risks on a sweep plot."""
+    ax.autoscale(enable=False)  # the lines must not stretch the axes
+    lo, hi = ax.get_ylim()
+    left, right = ax.get_xlim()
+    if r.resonances:  # a crossing in the step from the last angle back to the first
+        ax.set_xlim(left, right := max(right, max(x.angle_deg for x in r.resonances)))
+    visible = [k for k in r.orders if lo <= k * r.crank_hz <= hi][:MAX_DRAWN_ORDERS]
+    every = max(1, -(-len(visible) // MAX_LABELLED_ORDERS))
+    for i, k in enumerate(visible):
+        ax.axhline(k * r.crank_hz, ls="--", lw=0.7, color="0.45", zorder=1)
+        if i % every == 0:
+            ax.text(right - 0.005 * (right - left), k * r.crank_hz, f"{k}×", fontsize=7,
+                    color="0.3", va="bottom", ha="right")  # fmt: skip
+    cross = [(x.angle_deg, x.frequency_hz) for x in r.resonances if x.margin == 0.0]
+    near = [(x.angle_deg, x.frequency_hz) for x in r.resonances if x.margin > 0.0]
+    if cross:
+        xs, ys = zip(*cross, strict=True)
+        ax.scatter(xs, ys, marker="D", s=28, color="darkorange", edgecolors="black",
+                   linewidths=0.5, zorder=6, label="on an order line")  # fmt: skip
+    if near:
+        xs, ys = zip(*near, strict=True)
+        ax.scatter(xs, ys, marker="D", s=28, facecolors="none", edgecolors="darkorange",
+                   zorder=6, label=f"within {100 * r.margin:g} % of one")  # fmt: skip
+
+
 def write_sweep(result: SweepResult, out_dir: str | Path, title: str = "") -> dict[str, Path]:
-    """Write ``sweep.csv``, ``sweep.json``, ``sweep.png`` and ``sweep.md`` into ``out_dir``."""
+    """Write ``sweep.csv``, ``sweep.json``, ``sweep.png`` and ``sweep.md`` into ``out_dir``.
+
+    With a resonance map also ``resonances.csv``.
+    """
     out = Path(out_dir)
-    return {
+    files = {
         "csv": write_text(out / "sweep.csv", sweep_csv(result)),
         "json": write_json(out / "sweep.json", result.to_json()),
         "png": plot_sweep(result, out / "sweep.png", title),
         "markdown": write_text(out / "sweep.md", sweep_markdown(result, title)),
     }
+    if result.resonance is not None:
+        files["resonances"] = write_text(
+            out / "resonances.csv", resonance_csv(result.resonance, result.assumptions)
+        )
+    return files
