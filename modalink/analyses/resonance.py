@@ -19,6 +19,11 @@ angle (docs/theory.md §7.1):
 The orders run from 1 to the highest that a swept frequency reaches within the margin,
 ``floor(max f / (f₀ (1 − margin)))``. A drive with ω = 0 has no order lines: the map is empty
 and says so.
+
+For a range of crank speeds, :func:`campbell` gives the Campbell diagram: in this linear model
+the frequencies depend on θ and not on the speed, so each mode is the band
+[min_θ f_i, max_θ f_i] at every speed, and the order lines k·n/60 (n in rpm) meet it over a
+range of speeds (docs/theory.md §7.2).
 """
 
 from __future__ import annotations
@@ -36,8 +41,12 @@ from modalink.exceptions import InputError
 
 __all__ = [
     "DEFAULT_RESONANCE_MARGIN",
+    "MAX_CAMPBELL_ORDERS",
+    "CampbellMap",
+    "CriticalSpeeds",
     "Resonance",
     "ResonanceMap",
+    "campbell",
     "crank_frequency_hz",
     "resonance_map",
 ]
@@ -47,6 +56,8 @@ DEFAULT_RESONANCE_MARGIN = 0.05
 _TURN_TOL = 1e-9
 # an interval whose interpolant varies less than this (relative to the frequency) is flat
 _FLAT = 1e-13
+# order lines of a Campbell diagram at most (the lowest; a note says when more would meet a band)
+MAX_CAMPBELL_ORDERS = 100
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +114,78 @@ class Resonance:
 
 
 @dataclass(frozen=True, slots=True)
+class CriticalSpeeds:
+    """The crank speeds at which one order line meets one mode's frequency band.
+
+    Attributes
+    ----------
+    mode, order
+        The tracked curve (from 1) and the order k.
+    rpm
+        ``(low, high)``: the speeds n (rpm) with k·n/60 inside [min_θ f, max_θ f], clipped to
+        the speed range; ``None`` when the line passes the band outside the range.
+    rpm_margin
+        ``(low, high)``: the same, with the band widened by the margin
+        (f/(1 + m) ≤ k·n/60 ≤ f/(1 − m)), clipped to the speed range.
+    """
+
+    mode: int
+    order: int
+    rpm: tuple[float, float] | None
+    rpm_margin: tuple[float, float]
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form (docs/cli.md §2.3)."""
+        return {
+            "mode": self.mode,
+            "order": self.order,
+            "rpm": list(self.rpm) if self.rpm is not None else None,
+            "rpm_margin": list(self.rpm_margin),
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class CampbellMap:
+    """The Campbell diagram of a sweep over a range of crank speeds.
+
+    Attributes
+    ----------
+    speeds_rpm
+        ``(low, high)`` crank speeds, rpm.
+    bands_hz
+        Per tracked curve ``(min_θ f, max_θ f)``, Hz: the same at every speed.
+    max_order
+        The highest order line k·n/60 that meets a band (within the margin) in the range.
+    critical
+        Per mode and order whose line meets its band in the range, the speeds; ordered by
+        mode, then order.
+    margin
+        The relative margin.
+    note
+        What was left out, if anything.
+    """
+
+    speeds_rpm: tuple[float, float]
+    bands_hz: tuple[tuple[float, float], ...]
+    max_order: int
+    critical: tuple[CriticalSpeeds, ...]
+    margin: float
+    note: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``campbell`` object of the sweep document (docs/cli.md §2.3)."""
+        doc: dict[str, Any] = {
+            "speeds_rpm": list(self.speeds_rpm),
+            "bands_hz": [list(b) for b in self.bands_hz],
+            "max_order": self.max_order,
+            "critical": [c.to_json() for c in self.critical],
+        }
+        if self.note:
+            doc["note"] = self.note
+        return doc
+
+
+@dataclass(frozen=True, slots=True)
 class ResonanceMap:
     """The resonance risks of a sweep.
 
@@ -118,6 +201,8 @@ class ResonanceMap:
         The risks, sorted by margin (crossings first), then order, mode and angle.
     note
         Why the map is empty or what it assumes (empty when nothing needs saying).
+    campbell
+        The Campbell diagram, when a range of crank speeds was asked for.
     """
 
     crank_hz: float
@@ -125,6 +210,7 @@ class ResonanceMap:
     max_order: int
     resonances: tuple[Resonance, ...]
     note: str = ""
+    campbell: CampbellMap | None = None
 
     @property
     def orders(self) -> tuple[int, ...]:
@@ -220,6 +306,72 @@ def resonance_map(
                 found[key] = r
     ranked = sorted(found.values(), key=lambda r: (r.margin, r.order, r.mode, r.angle_deg))
     return ResonanceMap(crank_hz, margin, max_order, tuple(ranked), "; ".join(notes))
+
+
+def campbell(
+    frequencies_hz: ArrayLike,
+    speeds_rpm: tuple[float, float],
+    margin: float = DEFAULT_RESONANCE_MARGIN,
+) -> CampbellMap:
+    """The Campbell diagram of tracked curves over a range of crank speeds.
+
+    The natural frequencies of the linear model depend on the crank angle, not on the crank
+    speed (the inertia load grows with the speed, the stiffness and mass do not change), so
+    mode ``i`` occupies the band [min_θ f_i, max_θ f_i] at every speed; order ``k``'s line
+    k·n/60 meets it for 60·min f/k ≤ n ≤ 60·max f/k.
+
+    Parameters
+    ----------
+    frequencies_hz
+        ``(n, count)`` tracked curves (Hz).
+    speeds_rpm
+        ``(low, high)`` crank speeds, 0 < low < high (rpm).
+    margin
+        Relative margin, in [0, 1).
+
+    Returns
+    -------
+    CampbellMap
+        Orders run from 1 to the highest whose line meets a band within the margin at the
+        lowest speed, ``floor(60 max f / (low (1 − margin)))``, at most
+        ``MAX_CAMPBELL_ORDERS``.
+    """
+    fn = "campbell"
+    f = np.asarray(frequencies_hz, dtype=np.float64)
+    if f.ndim != 2 or f.size == 0:
+        raise InputError(f"{fn}: frequencies_hz: expected shape (n, count), got {f.shape}")
+    if not np.isfinite(f).any(axis=0).all():
+        raise InputError(f"{fn}: frequencies_hz: a curve without any finite frequency")
+    try:
+        lo, hi = (float(v) for v in speeds_rpm)
+    except (TypeError, ValueError):
+        raise InputError(f"{fn}: speeds_rpm: expected (low, high), got {speeds_rpm!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise InputError(f"{fn}: speeds_rpm: expected 0 < low < high, got {speeds_rpm!r}")
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)):
+        raise InputError(f"{fn}: margin: expected a number, got {margin!r}")
+    if not 0.0 <= margin < 1.0:
+        raise InputError(f"{fn}: margin: expected a number in [0, 1), got {margin!r}")
+    fmin, fmax = np.nanmin(f, axis=0), np.nanmax(f, axis=0)
+    reach = int(math.floor(60.0 * float(fmax.max()) / (lo * (1.0 - margin))))
+    max_order = min(reach, MAX_CAMPBELL_ORDERS)
+    note = ""
+    if reach > MAX_CAMPBELL_ORDERS:
+        note = (
+            f"orders {MAX_CAMPBELL_ORDERS + 1}..{reach} also meet a band at the lowest speeds; "
+            f"only 1..{MAX_CAMPBELL_ORDERS} are listed"
+        )
+    critical = []
+    for i in range(f.shape[1]):
+        for k in range(1, max_order + 1):
+            a, b = 60.0 * fmin[i] / k, 60.0 * fmax[i] / k
+            wa, wb = a / (1.0 + margin), b / (1.0 - margin)
+            if wb < lo or wa > hi:
+                continue
+            inside = (max(a, lo), min(b, hi)) if b >= lo and a <= hi else None
+            critical.append(CriticalSpeeds(i + 1, k, inside, (max(wa, lo), min(wb, hi))))
+    bands = tuple((float(x), float(y)) for x, y in zip(fmin, fmax, strict=True))
+    return CampbellMap((lo, hi), bands, max_order, tuple(critical), float(margin), note)
 
 
 def _fill_slopes(a: NDArray[np.float64], f: NDArray[np.float64], s: NDArray[np.float64]) -> None:

@@ -40,6 +40,7 @@ from modalink.analyses._entry import (
 from modalink.analyses.resonance import (
     DEFAULT_RESONANCE_MARGIN,
     ResonanceMap,
+    campbell,
     crank_frequency_hz,
     resonance_map,
 )
@@ -199,6 +200,8 @@ class SweepResult:
         }
         if r.note:
             doc["resonance_note"] = r.note
+        if r.campbell is not None:
+            doc["campbell"] = r.campbell.to_json()
         return doc
 
     def extremes(self) -> list[dict[str, float]]:
@@ -269,6 +272,13 @@ def _resonance_text(r: ResonanceMap | None, shown: int = 10) -> list[str]:
     lines += [f"    {x.describe()}" for x in r.resonances[:shown]]
     if len(r.resonances) > shown:
         lines.append(f"    ... and {len(r.resonances) - shown} more (--json, -o DIR)")
+    if r.campbell is not None:
+        c = r.campbell
+        lines.append(
+            f"  Campbell diagram {c.speeds_rpm[0]:g}..{c.speeds_rpm[1]:g} rpm: "
+            f"{sum(x.rpm is not None for x in c.critical)} mode/order pairs cross in the range "
+            f"(orders 1..{c.max_order})"
+        )
     return lines
 
 
@@ -416,6 +426,10 @@ def _with_resonance(scene: Scene, result: SweepResult, margin: float) -> SweepRe
     found = resonance_map(
         result.angles_deg, result.frequencies_hz, result.slopes_hz_per_deg, f0, margin, note=note
     )
+    if req := scene.analysis.sweep:
+        if req.speeds_rpm is not None:
+            diagram = campbell(result.frequencies_hz, req.speeds_rpm, margin)
+            found = dataclasses.replace(found, campbell=diagram)
     return dataclasses.replace(result, resonance=found)
 
 

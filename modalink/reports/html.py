@@ -222,6 +222,11 @@ def _resonances(s: SweepResult, files: dict[str, Path], shown: int = 10) -> str:
             else "<p>none.</p>"
         )
         + (f"<p>{more} more in {where}.</p>" if more > 0 else "")
+        + (
+            _img(files["sweep_campbell"].name, "Campbell diagram: frequency bands against speed")
+            if "sweep_campbell" in files
+            else ""
+        )
     )
 
 

@@ -10,11 +10,13 @@ import io
 from pathlib import Path
 from typing import Any
 
-from modalink.analyses.resonance import ResonanceMap
+from modalink.analyses.resonance import CampbellMap, ResonanceMap
 from modalink.analyses.sweep import SweepResult
 from modalink.reports.files import atomic_path, write_json, write_text
 
 __all__ = [
+    "campbell_markdown",
+    "plot_campbell",
     "plot_sweep",
     "resonance_csv",
     "resonance_markdown",
@@ -87,6 +89,41 @@ def sweep_markdown(result: SweepResult, title: str = "") -> str:
     lines.append("")
     if result.resonance is not None:
         lines.append(resonance_markdown(result.resonance))
+        if result.resonance.campbell is not None:
+            lines.append(campbell_markdown(result.resonance.campbell))
+    return "\n".join(lines)
+
+
+def campbell_markdown(c: CampbellMap, rows: int = 2 * MARKDOWN_RESONANCES) -> str:
+    """The markdown section of a Campbell diagram: the speeds at which an order meets a mode.
+
+    The first ``rows`` mode/order pairs (by mode, then order); all of them are in the JSON.
+    """
+    lo, hi = c.speeds_rpm
+    lines = [
+        "## Campbell diagram",
+        "",
+        f"Crank speeds {lo:g}..{hi:g} rpm. The frequencies of this linear model depend on the "
+        "crank angle, not on the speed, so each mode is its band min..max over the revolution "
+        f"at every speed; the order lines are k·n/60 (k = 1..{c.max_order}). Speeds at which "
+        f"an order line passes through a band (and within {100 * c.margin:g} % of it)"
+        f"{'; ' + c.note if c.note else ''}:",
+        "",
+    ]
+    if not c.critical:
+        return "\n".join([*lines, "None in the range.", ""])
+    lines += ["| mode | order | band (Hz) | crossing (rpm) | within the margin (rpm) |",
+              "|---:|---:|---:|---:|---:|"]  # fmt: skip
+    for x in c.critical[:rows]:
+        band = c.bands_hz[x.mode - 1]
+        inside = f"{x.rpm[0]:.5g}..{x.rpm[1]:.5g}" if x.rpm is not None else "–"
+        lines.append(
+            f"| {x.mode} | {x.order}× | {band[0]:.4g}..{band[1]:.4g} | {inside} | "
+            f"{x.rpm_margin[0]:.5g}..{x.rpm_margin[1]:.5g} |"
+        )
+    lines.append("")
+    if len(c.critical) > rows:
+        lines += [f"{len(c.critical) - rows} more in `sweep.json` (`campbell`).", ""]
     return "\n".join(lines)
 
 
@@ -201,10 +238,63 @@ def _draw_resonance(ax: Any, r: ResonanceMap) -> None:
                    zorder=6, label=f"within {100 * r.margin:g} % of one")  # fmt: skip
 
 
+def plot_campbell(
+    c: CampbellMap, path: str | Path, title: str = "", crank_rpm: float | None = None
+) -> Path:
+    """Frequency bands against crank speed with the order lines k·n/60 (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lo, hi = c.speeds_rpm
+    fig, ax = plt.subplots(figsize=(9, 5.5), dpi=110)
+    try:
+        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for i, (fmin, fmax) in enumerate(c.bands_hz):
+            color = colors[i % len(colors)]
+            ax.axhspan(fmin, fmax, color=color, alpha=0.35, lw=0, label=f"mode {i + 1}")
+            ax.axhline(fmin, color=color, lw=0.8)
+            ax.axhline(fmax, color=color, lw=0.8)
+        top = 1.08 * max(b[1] for b in c.bands_hz)
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(0.0, top)
+        n = [lo, hi]
+        every = max(1, -(-c.max_order // MAX_LABELLED_ORDERS))
+        for k in range(1, c.max_order + 1):
+            ax.plot(n, [k * lo / 60.0, k * hi / 60.0], ls="--", lw=0.7, color="0.45")
+            if (k - 1) % every == 0:
+                # label where the line leaves the plot: at the right edge or below the top
+                x_end = min(hi, 60.0 * 0.97 * top / k)
+                ax.text(x_end, k * x_end / 60.0, f"{k}×", fontsize=7, color="0.3",
+                        ha="right", va="bottom" if x_end == hi else "center")  # fmt: skip
+        for x in c.critical:
+            if x.rpm is not None:
+                ax.plot(x.rpm, [x.order * x.rpm[0] / 60.0, x.order * x.rpm[1] / 60.0],
+                        color="darkorange", lw=2.2, solid_capstyle="butt", zorder=5)  # fmt: skip
+        if crank_rpm is not None and lo <= crank_rpm <= hi:
+            ax.axvline(crank_rpm, color="black", lw=1.0, label=f"scene's speed {crank_rpm:.4g}")
+        ax.set_xlabel("crank speed n (rpm)")
+        ax.set_ylabel("natural frequency (Hz)")
+        ax.set_title(title or "Campbell diagram", fontsize=11)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+        fig.text(0.01, 0.01, "bands: min..max over the crank revolution (the frequencies do "
+                 "not depend on the speed); orange: an order line inside a band", fontsize=7,
+                 alpha=0.8)  # fmt: skip
+        fig.tight_layout(rect=(0, 0.03, 1, 1))
+        target = Path(path)
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)
+    return target
+
+
 def write_sweep(result: SweepResult, out_dir: str | Path, title: str = "") -> dict[str, Path]:
     """Write ``sweep.csv``, ``sweep.json``, ``sweep.png`` and ``sweep.md`` into ``out_dir``.
 
-    With a resonance map also ``resonances.csv``.
+    With a resonance map also ``resonances.csv``, and ``campbell.png`` for a speed range.
     """
     out = Path(out_dir)
     files = {
@@ -217,4 +307,9 @@ def write_sweep(result: SweepResult, out_dir: str | Path, title: str = "") -> di
         files["resonances"] = write_text(
             out / "resonances.csv", resonance_csv(result.resonance, result.assumptions)
         )
+        if result.resonance.campbell is not None:
+            rpm = 60.0 * result.resonance.crank_hz or None
+            files["campbell"] = plot_campbell(
+                result.resonance.campbell, out / "campbell.png", title, crank_rpm=rpm
+            )
     return files

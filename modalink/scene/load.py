@@ -921,6 +921,7 @@ class _SceneBuilder:
             step_deg=t.number("step_deg", 3.0, positive=True),
             count=t.integer("count", DEFAULT_MODE_COUNT, minimum=1),
             resonance_margin=t.number("resonance_margin", 0.05, nonnegative=True),
+            speeds_rpm=self._speed_range(t) if t.has("speeds_rpm") else None,
         )
         if s.stop_deg < s.start_deg:
             raise t.error("stop_deg", f"{s.stop_deg!r} is below start_deg {s.start_deg!r}")
@@ -929,6 +930,20 @@ class _SceneBuilder:
                 "resonance_margin", f"must be < 1 (a relative distance), got {s.resonance_margin!r}"
             )
         return s
+
+    @staticmethod
+    def _speed_range(t: _Table) -> tuple[float, float]:
+        raw = t.raw("speeds_rpm")
+        if (
+            not isinstance(raw, list)
+            or len(raw) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in raw)
+            or not all(math.isfinite(v) for v in raw)
+            or not 0 < raw[0] < raw[1]
+        ):
+            raise t.error("speeds_rpm", f"expected [low, high] rpm with 0 < low < high, got "
+                                        f"{_fmt(raw)}")  # fmt: skip
+        return (float(raw[0]), float(raw[1]))
 
     def _transient(
         self, t: _Table, nodes: Mapping[int, Any], mechanism: Mechanism | None

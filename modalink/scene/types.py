@@ -319,7 +319,8 @@ class SweepAnalysis:
     """``[analysis.sweep]``: frequencies per crank position (angles in degrees).
 
     ``resonance_margin`` is the relative distance from a crank-order line within which a
-    tracked curve's closest approach is listed as a resonance risk (docs/theory.md §7.1).
+    tracked curve's closest approach is listed as a resonance risk (docs/theory.md §7.1);
+    ``speeds_rpm`` a range of crank speeds ``(low, high)`` for a Campbell diagram (§7.2).
     """
 
     start_deg: float = 0.0
@@ -327,6 +328,7 @@ class SweepAnalysis:
     step_deg: float = 3.0
     count: int = DEFAULT_MODE_COUNT
     resonance_margin: float = 0.05
+    speeds_rpm: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
