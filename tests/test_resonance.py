@@ -22,7 +22,9 @@ from modalink import load_scene
 from modalink.analyses.modes import modal_analysis
 from modalink.analyses.resonance import (
     DEFAULT_RESONANCE_MARGIN,
+    MAX_CAMPBELL_ORDERS,
     Resonance,
+    campbell,
     crank_frequency_hz,
     resonance_map,
 )
@@ -343,6 +345,69 @@ def test_cli_sweep_of_a_standing_crank(tmp_path, capsys):
     assert doc["resonances"] == []
     assert doc["crank_hz"] == 0.0
     assert "omega = 0" in doc["resonance_note"]
+
+
+# ----------------------------------------------------------------------------- Campbell diagram
+
+
+def test_campbell_speeds_are_the_band_over_the_order():
+    # one curve between 20 and 30 Hz over the revolution: order k meets it for
+    # 60·20/k <= n <= 60·30/k rpm (closed form), within 5 % for 60·20/(1.05 k) .. 60·30/(0.95 k)
+    f = np.array([[20.0], [30.0], [25.0]])
+    c = campbell(f, (500.0, 1000.0), margin=0.05)
+    assert c.bands_hz == ((20.0, 30.0),)
+    assert c.max_order == math.floor(60 * 30 / (500 * 0.95))  # 3: the line at 500 rpm
+    by_order = {x.order: x for x in c.critical}
+    assert sorted(by_order) == [2, 3]  # 1x stays below 20/1.05 Hz up to 1000 rpm
+    assert by_order[2].rpm == pytest.approx((600.0, 900.0), rel=1e-15)
+    assert by_order[3].rpm == pytest.approx((500.0, 600.0), rel=1e-15)  # clipped at 500
+    assert by_order[2].rpm_margin == pytest.approx((1200 / 2.1, 1800 / 1.9), rel=1e-15)
+    assert c.to_json()["critical"][0] == {"mode": 1, "order": 2, "rpm": [600.0, 900.0],
+                                          "rpm_margin": list(by_order[2].rpm_margin)}  # fmt: skip
+    # only within the margin: the line 1x reaches 20/1.05 Hz at 1142.9 rpm
+    near = campbell(f, (1000.0, 1150.0), margin=0.05).critical
+    assert [(x.order, x.rpm) for x in near] == [(1, None)]
+
+
+def test_campbell_caps_the_orders_at_low_speeds():
+    c = campbell(np.array([[200.0], [300.0]]), (1.0, 10.0), margin=0.0)
+    assert c.max_order == MAX_CAMPBELL_ORDERS
+    assert "only 1.." in c.note
+
+
+@pytest.mark.parametrize("speeds", [(0.0, 10.0), (10.0, 10.0), (20.0, 10.0), (1.0,), "fast"])
+def test_campbell_refuses_bad_speeds(speeds):
+    with pytest.raises(InputError, match="speeds_rpm"):
+        campbell(np.array([[20.0]]), speeds)
+
+
+def test_scene_speed_range_gives_the_campbell_outputs(tmp_path):
+    path = _scene_with(tmp_path, ("count = 10\n\n[analysis.transient]",
+                       "count = 3\nspeeds_rpm = [600, 1200]\n\n[analysis.transient]"))  # fmt: skip
+    scene = load_scene(path)
+    result = sweep(scene, start_deg=0.0, stop_deg=348.0, step_deg=12.0)
+    assert result.resonance is not None
+    c = result.resonance.campbell
+    assert c is not None
+    assert c.speeds_rpm == (600.0, 1200.0)
+    lo, hi = c.bands_hz[0]
+    assert (lo, hi) == (result.frequencies_hz[:, 0].min(), result.frequencies_hz[:, 0].max())
+    files = write_sweep(result, tmp_path / "out")
+    assert files["campbell"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    doc = json.loads(files["json"].read_text())
+    assert doc["campbell"]["speeds_rpm"] == [600.0, 1200.0]
+    # mode 1 (about 24 .. 37 Hz) meets 2x between 60·lo/2 and 60·hi/2 rpm
+    two = [x for x in doc["campbell"]["critical"] if x["mode"] == 1 and x["order"] == 2]
+    assert two[0]["rpm"] == pytest.approx([max(600.0, 30 * lo), min(1200.0, 30 * hi)])
+    assert "## Campbell diagram" in files["markdown"].read_text()
+
+
+@pytest.mark.parametrize("value", ["[0, 100]", "[100]", "[200, 100]", '"fast"', "[1, true]"])
+def test_bad_speed_range_is_a_scene_error(tmp_path, value):
+    key = f"count = 10\nspeeds_rpm = {value}\n\n[analysis.transient]"
+    path = _scene_with(tmp_path, ("count = 10\n\n[analysis.transient]", key))
+    with pytest.raises(SceneError, match="speeds_rpm"):
+        load_scene(path)
 
 
 def test_resonance_is_frozen():
