@@ -347,6 +347,14 @@ def test_cli_sweep_of_a_standing_crank(tmp_path, capsys):
     assert "omega = 0" in doc["resonance_note"]
 
 
+def test_an_accelerating_crank_says_which_speed_it_uses(tmp_path):
+    path = _scene_with(tmp_path, ("epsilon = 0.0", "epsilon = 50.0"))
+    r = sweep(load_scene(path), start_deg=0.0, stop_deg=24.0, step_deg=12.0, count=2).resonance
+    assert r is not None
+    assert r.crank_hz == 100.0 / (2 * math.pi)  # the initial omega of the drive
+    assert "epsilon = 50" in r.note
+
+
 # ----------------------------------------------------------------------------- Campbell diagram
 
 
