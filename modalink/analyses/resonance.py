@@ -28,6 +28,7 @@ range of speeds (docs/theory.md §7.2).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from modalink.exceptions import InputError
+from modalink.scene.types import Scene
 
 __all__ = [
     "DEFAULT_RESONANCE_MARGIN",
@@ -49,6 +51,7 @@ __all__ = [
     "campbell",
     "crank_frequency_hz",
     "resonance_map",
+    "sweep_resonance",
 ]
 
 DEFAULT_RESONANCE_MARGIN = 0.05
@@ -220,6 +223,54 @@ class ResonanceMap:
     def to_json(self) -> list[dict[str, Any]]:
         """The ``resonances`` list of the sweep document (docs/cli.md §2.3)."""
         return [r.to_json() for r in self.resonances]
+
+    def text_lines(self, shown: int = 10) -> list[str]:
+        """The risks in words for the sweep's summary (the ``shown`` closest)."""
+        if self.crank_hz == 0.0:
+            lines = [f"  resonances: {self.note}"]
+        else:
+            head = (
+                f"  resonances (crank {self.crank_hz:.4g} Hz, orders 1..{self.max_order}, "
+                f"margin {100 * self.margin:g} %): {len(self.resonances) or 'none'}"
+            )
+            lines = [head + (f"; {self.note}" if self.note else "")]
+            lines += [f"    {x.describe()}" for x in self.resonances[:shown]]
+            if len(self.resonances) > shown:
+                lines.append(f"    ... and {len(self.resonances) - shown} more (--json, -o DIR)")
+        if self.campbell is not None:
+            c = self.campbell
+            lines.append(
+                f"  Campbell diagram {c.speeds_rpm[0]:g}..{c.speeds_rpm[1]:g} rpm: "
+                f"{sum(x.rpm is not None for x in c.critical)} mode/order pairs cross in the "
+                f"range (orders 1..{c.max_order})"
+            )
+        return lines
+
+
+def sweep_resonance(
+    scene: Scene,
+    angles_deg: ArrayLike,
+    frequencies_hz: ArrayLike,
+    slopes_hz_per_deg: ArrayLike,
+    margin: float,
+) -> ResonanceMap:
+    """The resonance map of a scene's sweep against its drive's crank-order lines.
+
+    With ``[analysis.sweep] speeds_rpm`` it carries the Campbell diagram of that range.
+    """
+    if scene.mechanism is None:
+        raise InputError(f"{scene.file}: a resonance map needs a [mechanism] (a crank)")
+    drive = scene.mechanism.drive
+    note = ""
+    if drive.epsilon != 0.0 and drive.omega != 0.0:
+        note = f"the crank accelerates (epsilon = {drive.epsilon:g}): orders of omega"
+    f0 = crank_frequency_hz(drive.omega)
+    found = resonance_map(angles_deg, frequencies_hz, slopes_hz_per_deg, f0, margin, note=note)
+    req = scene.analysis.sweep
+    if req is not None and req.speeds_rpm is not None:
+        diagram = campbell(frequencies_hz, req.speeds_rpm, margin)
+        found = dataclasses.replace(found, campbell=diagram)
+    return found
 
 
 def crank_frequency_hz(omega: float) -> float:

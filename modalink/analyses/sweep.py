@@ -37,13 +37,7 @@ from modalink.analyses._entry import (
     require_number,
     require_scene,
 )
-from modalink.analyses.resonance import (
-    DEFAULT_RESONANCE_MARGIN,
-    ResonanceMap,
-    campbell,
-    crank_frequency_hz,
-    resonance_map,
-)
+from modalink.analyses.resonance import DEFAULT_RESONANCE_MARGIN, ResonanceMap, sweep_resonance
 from modalink.analyses.slopes import frequency_slopes
 from modalink.assembly.configuration import configure
 from modalink.assembly.parametric import ParametricModel, parametric_model
@@ -254,32 +248,9 @@ class SweepResult:
             f"{'all ok' if self.sturm_ok.all() else 'FAILED at some angles'}; "
             f"{int(self.iterations.sum())} iterations in total, {self.seconds:.2f} s"
         )
-        lines.extend(_resonance_text(self.resonance))
+        if self.resonance is not None:
+            lines.extend(self.resonance.text_lines())
         return "\n".join(lines)
-
-
-def _resonance_text(r: ResonanceMap | None, shown: int = 10) -> list[str]:
-    """The resonance risks in words (the ``shown`` closest)."""
-    if r is None:
-        return []
-    if r.crank_hz == 0.0:
-        return [f"  resonances: {r.note}"]
-    head = (
-        f"  resonances (crank {r.crank_hz:.4g} Hz, orders 1..{r.max_order}, margin "
-        f"{100 * r.margin:g} %): {len(r.resonances) or 'none'}"
-    )
-    lines = [head + (f"; {r.note}" if r.note else "")]
-    lines += [f"    {x.describe()}" for x in r.resonances[:shown]]
-    if len(r.resonances) > shown:
-        lines.append(f"    ... and {len(r.resonances) - shown} more (--json, -o DIR)")
-    if r.campbell is not None:
-        c = r.campbell
-        lines.append(
-            f"  Campbell diagram {c.speeds_rpm[0]:g}..{c.speeds_rpm[1]:g} rpm: "
-            f"{sum(x.rpm is not None for x in c.critical)} mode/order pairs cross in the range "
-            f"(orders 1..{c.max_order})"
-        )
-    return lines
 
 
 def sweep_angles(start_deg: float, stop_deg: float, step_deg: float) -> NDArray[np.float64]:
@@ -412,24 +383,9 @@ def sweep(
             progress,
             t0,
         )
-    return _with_resonance(scene, result, margin)
-
-
-def _with_resonance(scene: Scene, result: SweepResult, margin: float) -> SweepResult:
-    """The sweep with its resonance map against the drive's crank-order lines."""
-    assert scene.mechanism is not None
-    drive = scene.mechanism.drive
-    note = ""
-    if drive.epsilon != 0.0 and drive.omega != 0.0:
-        note = f"the crank accelerates (epsilon = {drive.epsilon:g}): orders of omega"
-    f0 = crank_frequency_hz(drive.omega)
-    found = resonance_map(
-        result.angles_deg, result.frequencies_hz, result.slopes_hz_per_deg, f0, margin, note=note
+    found = sweep_resonance(
+        scene, result.angles_deg, result.frequencies_hz, result.slopes_hz_per_deg, margin
     )
-    if req := scene.analysis.sweep:
-        if req.speeds_rpm is not None:
-            diagram = campbell(result.frequencies_hz, req.speeds_rpm, margin)
-            found = dataclasses.replace(found, campbell=diagram)
     return dataclasses.replace(result, resonance=found)
 
 
