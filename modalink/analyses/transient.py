@@ -28,6 +28,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from modalink.analyses._entry import in_scene, require_choice, require_scene
+from modalink.analyses.loads import LoadRecorder, load_recovery
 from modalink.assembly.configuration import Configuration, SystemMatrices, configure
 from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import InputError, SceneError
@@ -168,6 +169,12 @@ class SimulationResult:
         body from its first, global axes (N), else ``None``.
     peak_stress_pa
         With ``forces = true``: element id -> the largest extreme-fibre ``|σ|`` over the run.
+    joint_moments
+        With ``forces = true``: joint name -> ``(n_steps + 1, 3)`` moment on the joint's second
+        body (N m, global axes; about a released hinge axis it vanishes), else ``None``.
+    rigid_drive_torque
+        With ``forces = true`` and a locked drive: the drive torque of the rigid mechanism by
+        the power balance (:mod:`modalink.validation.power`), else ``None``.
     """
 
     path: Path
@@ -191,6 +198,8 @@ class SimulationResult:
     drive_torque: NDArray[np.float64] | None = None
     joint_forces: dict[str, NDArray[np.float64]] | None = None
     peak_stress_pa: dict[int, float] | None = None
+    joint_moments: dict[str, NDArray[np.float64]] | None = None
+    rigid_drive_torque: NDArray[np.float64] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``modalink simulate --json`` document (docs/cli.md §2.4)."""
@@ -224,6 +233,10 @@ class SimulationResult:
             doc["joint_forces"] = {k: v.tolist() for k, v in self.joint_forces.items()}
         if self.peak_stress_pa is not None:
             doc["peak_stress_pa"] = {str(k): v for k, v in self.peak_stress_pa.items()}
+        if self.joint_moments is not None:
+            doc["joint_moments"] = {k: v.tolist() for k, v in self.joint_moments.items()}
+        if self.rigid_drive_torque is not None:
+            doc["rigid_drive_torque"] = self.rigid_drive_torque.tolist()
         return doc
 
     def to_text(self) -> str:
@@ -386,6 +399,8 @@ def _simulate(
     assembly: Literal["parametric", "per-step"],
 ) -> SimulationResult:
     damping = damping_model(scene)
+    # with forces = true: drive_torque, joint_forces, ... (analyses/loads.py), filled by _moving
+    loads: dict[str, Any] = {}
     config0 = configure(scene, None)
     mats0 = config0.matrices()
     S, names = _selector(config0, mats0, req.outputs)
@@ -398,8 +413,9 @@ def _simulate(
             integrator = "exact" if exact else req.integrator
         else:
             hist_t, hist_u, seconds, modes_used, params, timings = _moving(
-                scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind, assembly
-            )
+                scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind, assembly,
+                loads,
+            )  # fmt: skip
             integrator = req.integrator  # both paths of a mechanism use the chosen method
     series = {}
     for k, name in enumerate(names):
@@ -420,7 +436,18 @@ def _simulate(
         damping=damping.description,
         initial=start_kind,
         timings=timings,
+        drive_torque=loads.get("drive_torque"),
+        joint_forces=loads.get("joint_forces"),
+        joint_moments=loads.get("joint_moments"),
+        rigid_drive_torque=loads.get("rigid_drive_torque"),
+        warnings=tuple(loads.get("warnings", ())),
+        # peak_stress_pa: the element stresses (analyses/stresses.py) are wired here at merge
     )
+
+
+def _state_at(kin: Any, t: float, last: Any) -> Any:
+    """The stepper's last kinematic state if it is the one at ``t``, else a new solve."""
+    return last if last.theta == kin.drive.theta(t) else kin.at_time(t, last)
 
 
 def _initial_state(K: sp.csr_matrix, R0: NDArray[np.float64], kind: str) -> NDArray[np.float64]:
@@ -486,6 +513,7 @@ def _moving(
     n_steps: int,
     start_kind: str,
     assembly: Literal["parametric", "per-step"] = "parametric",
+    loads: dict[str, Any] | None = None,
 ) -> tuple[Any, Any, float, int, dict[str, Any], dict[str, float]]:
     from modalink.kinematics import MechanismSolver
 
@@ -551,11 +579,16 @@ def _moving(
     C0 = damping.matrix(mats0.K, mats0.M)
     a0 = initial_acceleration(LinearSystem(K=mats0.K, M=mats0.M, C=C0, load=lambda t: R0), u0, v0)
     params = dict(integrator.parameters())
+    recorder = None
+    if req.forces and loads is not None:  # the loads of every step (analyses/loads.py)
+        rayleigh = None if damping.kind == "modal" else (damping.alpha, damping.beta)
+        recovery = load_recovery(scene, model or parametric_model(scene), rayleigh)
+        recorder = LoadRecorder(recovery, lambda t: _state_at(kin, t, previous[-1]), n_steps)
     if path == "direct":
         hist = direct_varying(
             system_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
             alpha_m=alpha_m, alpha_f=alpha_f, r0=R0,
-            dense_below=DENSE_MAX_DOFS if model is not None else 0,
+            dense_below=DENSE_MAX_DOFS if model is not None else 0, observe=recorder,
         )  # fmt: skip
         modes_used = 0
     else:
@@ -578,9 +611,11 @@ def _moving(
             system_at, modes_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
             static_correction=req.modal.static_correction,
             alpha_m=alpha_m, alpha_f=alpha_f, r0=R0,
-            dense_below=DENSE_MAX_DOFS if dense else 0,
+            dense_below=DENSE_MAX_DOFS if dense else 0, observe=recorder,
         )  # fmt: skip
         modes_used = hist.modes_used
+    if recorder is not None and loads is not None:
+        loads.update(recorder.results(), warnings=(recorder.recovery.note,) * bool(recovery.note))
     timings = dict(hist.timings)
     timings["kinematics"] = kin_seconds[0]
     timings["matrices"] = timings.get("matrices", 0.0) - kin_seconds[0]
