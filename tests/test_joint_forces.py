@@ -1,0 +1,217 @@
+"""Joint forces and the drive torque of the KED transient (modalink.analyses.loads).
+
+References: the rigid-body power balance (modalink.validation.power: Uicker, Pennock & Shigley,
+the method of virtual work), the virtual-power identity of the element forces, Newton's third
+law at each joint node and the momentum balance of each body (its mass from ρ A L).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+import modalink.analyses.transient as transient
+from modalink.analyses.loads import LoadRecorder, load_recovery
+from modalink.assembly import load_scene, parse_scene
+from modalink.assembly.mesh import build_mesh
+from modalink.assembly.parametric import parametric_model
+from modalink.kinematics import MechanismSolver
+from modalink.scene.types import Scene
+from modalink.validation.power import rigid_power_balance
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "examples" / "paper_linkage.toml"
+FOURBAR = ROOT / "tests" / "scenes" / "kinematics" / "fourbar.toml"
+
+
+def _stiffer(scene: Scene, factor: float) -> Scene:
+    """The scene with E and G of every material times ``factor`` (ν unchanged)."""
+    mats = {
+        k: dataclasses.replace(m, E=m.E * factor, G=m.G * factor)
+        for k, m in scene.materials.items()
+    }
+    return dataclasses.replace(scene, materials=mats)
+
+
+def _fourbar() -> Scene:
+    text = FOURBAR.read_text() + (
+        "\n[analysis.transient]\ndt = 0.005\nrevolutions = 1\nforces = true\n"
+        'outputs = [ { node = 4, dofs = ["ux", "uz"] } ]\n'
+    )
+    return parse_scene(text, "fourbar_forces.toml")
+
+
+def _paper(revolutions: float = 1.0, factor: float = 1.0, **options: Any) -> Scene:
+    scene = _stiffer(load_scene(PAPER), factor)
+    req = scene.analysis.transient
+    assert req is not None
+    req = dataclasses.replace(req, revolutions=revolutions, forces=True, **options)
+    return dataclasses.replace(scene, analysis=dataclasses.replace(scene.analysis, transient=req))
+
+
+def test_drive_torque_of_stiff_paper_linkage_equals_rigid_power_balance() -> None:
+    # E and G x 1e4: the elastic displacements fall like 1/E and with them the elastic part of
+    # the drive torque (the power of the elastic accelerations); two revolutions, compared over
+    # the second (the first carries the start-up transient of the static initial state).
+    # The stiff model's lowest mode is 3.3 kHz, ω dt = 11 at the scene's dt: Newmark's average
+    # acceleration does not damp such unresolved modes (its error then grows over the turn),
+    # generalized-α with ρ∞ = 0.5 does
+    scene = _paper(revolutions=2.0, factor=1e4, integrator="generalized-alpha", rho_inf=0.5)
+    result = transient.simulate(scene, "direct")
+    assert result.drive_torque is not None
+    assert result.rigid_drive_torque is not None
+    half = len(result.time) // 2
+    total = result.drive_torque[half:]
+    rigid = result.rigid_drive_torque[half:]
+    peak = float(np.max(np.abs(rigid)))
+    # measured 7.2e-5 of the peak (312 N m); 1e-3 is the issue's acceptance level, 14x room
+    assert float(np.max(np.abs(total - rigid))) <= 1e-3 * peak
+    # the reference is not trivially the recovery: the real linkage's torque differs from it
+    # by its elastic part (measured 85 % of the peak; E x 100 gives 0.3 %)
+    real = transient.simulate(_paper(revolutions=1.0), "direct")
+    assert real.drive_torque is not None
+    assert real.rigid_drive_torque is not None
+    assert float(np.max(np.abs(real.drive_torque - real.rigid_drive_torque))) > 0.1 * peak
+
+
+@pytest.mark.parametrize("name", ["paper", "fourbar"])
+def test_drive_torque_of_a_static_state_equals_the_power_balance(name: str) -> None:
+    # for U = K⁻¹ R (no elastic rates) the element forces' virtual power along the rigid
+    # velocity field is exactly the rigid power balance (k_e kills rigid fields, the joints'
+    # reactions do no work): an identity, met to round-off (measured 8e-12 of the peak torque)
+    scene = load_scene(PAPER) if name == "paper" else _fourbar()
+    model = parametric_model(scene)
+    recovery = load_recovery(scene, model)
+    kin = MechanismSolver(scene)
+    assert scene.mechanism is not None
+    omega = scene.mechanism.drive.omega
+    worst = 0.0
+    peak = 0.0
+    for theta in np.linspace(0.0, 2.0 * math.pi, 7, endpoint=False):
+        state = kin.solve(float(theta), omega=omega, epsilon=0.0)
+        pm = model.at(state)
+        u = spla.spsolve(pm.K.tocsc(), pm.R)
+        zero = np.zeros_like(u)
+        got = recovery.at(state, 0.0, u, zero, zero).drive_torque
+        # the reference assembles the model afresh at the position (configure)
+        want = rigid_power_balance(scene, state).torque
+        worst = max(worst, abs(got - want))
+        peak = max(peak, abs(want))
+    assert worst <= 1e-9 * peak  # round-off of sums of kN-size forces, 125x the measured
+
+
+class _Capture(LoadRecorder):
+    """A recorder that also keeps every step's state and elastic solution."""
+
+    steps: list[tuple[Any, ...]] = []
+
+    def __call__(self, step: int, t: float, u: Any, v: Any, a: Any) -> None:
+        super().__call__(step, t, u, v, a)
+        _Capture.steps.append((self.state_at(t), t, u.copy(), v.copy(), a.copy()))
+
+
+@pytest.mark.parametrize("name", ["paper", "fourbar"])
+def test_joint_forces_balance_at_every_step(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    scene = _paper() if name == "paper" else _fourbar()
+    assert scene.mechanism is not None
+    assert not scene.masses
+    assert not scene.loads
+    _Capture.steps = []
+    monkeypatch.setattr(transient, "LoadRecorder", _Capture)
+    result = transient.simulate(scene, "direct")
+    assert result.joint_forces is not None
+    assert result.joint_moments is not None
+    mech = scene.mechanism
+    mesh = build_mesh(scene)
+    model = parametric_model(scene)
+    damping = transient.damping_model(scene)
+    recovery = load_recovery(scene, model, (damping.alpha, damping.beta))
+    body_of = mech.body_of_element()
+    elem_body = np.array([body_of[int(p)] for p in mesh.parent])
+    # each element's mass from ρ A L; its rigid momentum rate m (a_i + a_j) / 2 is exact for
+    # the affine acceleration field of a rigid body, lumped or consistent
+    mass = mesh.props["rho"] * mesh.props["A"] * mesh.lengths()
+    g = np.asarray(scene.model.gravity)
+    bodies = [b.name for b in mech.bodies]
+    peak_f = max(float(np.max(np.abs(f))) for f in result.joint_forces.values())
+    peak_m = max(float(np.max(np.abs(m))) for m in result.joint_moments.values())
+    third = body = hinge = 0.0
+    assert len(_Capture.steps) == len(result.time)
+    for step, (state, _t, u, v, a) in enumerate(_Capture.steps):
+        f = recovery.end_forces(state, u, v, a)
+        # Newton's third law: the first body's element ends at the node take the opposite
+        for joint in mech.joints:
+            if joint.type != "revolute" or "ground" in joint.bodies or joint.node is None:
+                continue
+            n = mesh.index(joint.node)
+            first = 0.0
+            for end in (0, 1):
+                on = (mesh.conn[:, end] == n) & (elem_body == joint.bodies[0])
+                first = first + f[on, 6 * end : 6 * end + 3].sum(axis=0)
+            third = max(third, float(np.max(np.abs(first + result.joint_forces[joint.name][step]))))
+            axis = np.asarray(state.body_rotation(joint.bodies[0])) @ np.asarray(joint.axis)
+            hinge = max(hinge, abs(float(axis @ result.joint_moments[joint.name][step])))
+        # each body: the forces of its joints balance gravity and its inertia
+        acc = mesh.interpolate(np.asarray(state.accelerations))
+        # the elastic inertia, and the mass-proportional damping (a drag on the elastic rates)
+        raw = model.raw_displacements(state, a + damping.alpha * v)
+        _, m_e, edofs = model.element_matrices(state)
+        elastic = np.einsum("eij,ej->ei", m_e, raw[edofs])
+        for name_b in bodies:
+            if name_b == "ground":
+                continue
+            sel = elem_body == name_b
+            rigid = (mass[sel, None] * 0.5 * (acc[mesh.conn[sel, 0]] + acc[mesh.conn[sel, 1]])).sum(
+                axis=0
+            )
+            inertia = rigid + elastic[sel][:, [0, 1, 2]].sum(0) + elastic[sel][:, [6, 7, 8]].sum(0)
+            joints = np.zeros(3)
+            for joint in mech.joints:
+                force = result.joint_forces[joint.name][step]
+                if joint.bodies[1] == name_b:
+                    joints += force
+                elif joint.bodies[0] == name_b:
+                    joints -= force
+            body = max(body, float(np.max(np.abs(joints + mass[sel].sum() * g - inertia))))
+    # sums of element forces of size peak_f: round-off, measured 8e-12 (third law) and
+    # 1.5e-11 (bodies) of the peak joint force
+    assert third <= 1e-8 * peak_f
+    assert body <= 1e-8 * peak_f
+    # the hinges release the rotation about their axis: no moment about it (measured 2e-15
+    # of the peak moment)
+    assert hinge <= 1e-9 * peak_m
+
+
+def test_forces_in_the_json_document_only_when_asked() -> None:
+    scene = _fourbar()
+    doc = transient.simulate(scene, "modal").to_json()
+    assert set(doc["joint_forces"]) == {"O", "A", "B", "D"}
+    assert len(doc["drive_torque"]) == len(doc["time"])
+    assert np.asarray(doc["joint_forces"]["A"]).shape == (len(doc["time"]), 3)
+    req = scene.analysis.transient
+    assert req is not None
+    plain = transient.simulate(scene, "direct", request=dataclasses.replace(req, forces=False))
+    assert "drive_torque" not in plain.to_json()
+    assert plain.joint_forces is None
+
+
+def test_modal_path_with_every_mode_gives_the_direct_forces() -> None:
+    # with every mode the modal path solves the direct path's equations (to round-off), so
+    # its recovered forces are the same; measured 7e-12 of the peak force
+    scene = _fourbar()
+    req = scene.analysis.transient
+    assert req is not None
+    req = dataclasses.replace(req, modal=dataclasses.replace(req.modal, count="all"))
+    direct = transient.simulate(scene, "direct", request=req)
+    modal = transient.simulate(scene, "modal", request=req)
+    assert direct.joint_forces is not None
+    assert modal.joint_forces is not None
+    peak = max(float(np.max(np.abs(f))) for f in direct.joint_forces.values())
+    for name, f in direct.joint_forces.items():
+        assert np.max(np.abs(modal.joint_forces[name] - f)) <= 1e-7 * peak
