@@ -8,6 +8,7 @@ law at each joint node and the momentum balance of each body (its mass from ρ A
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -39,12 +40,15 @@ def _stiffer(scene: Scene, factor: float) -> Scene:
     return dataclasses.replace(scene, materials=mats)
 
 
-def _fourbar() -> Scene:
-    text = FOURBAR.read_text() + (
+def _fourbar_text() -> str:
+    return FOURBAR.read_text() + (
         "\n[analysis.transient]\ndt = 0.005\nrevolutions = 1\nforces = true\n"
-        'outputs = [ { node = 4, dofs = ["ux", "uz"] } ]\n'
+        'outputs = [ { node = 4, dofs = ["ux", "ry"] } ]\n'
     )
-    return parse_scene(text, "fourbar_forces.toml")
+
+
+def _fourbar() -> Scene:
+    return parse_scene(_fourbar_text(), "fourbar_forces.toml")
 
 
 def _paper(revolutions: float = 1.0, factor: float = 1.0, **options: Any) -> Scene:
@@ -215,3 +219,43 @@ def test_modal_path_with_every_mode_gives_the_direct_forces() -> None:
     peak = max(float(np.max(np.abs(f))) for f in direct.joint_forces.values())
     for name, f in direct.joint_forces.items():
         assert np.max(np.abs(modal.joint_forces[name] - f)) <= 1e-7 * peak
+
+
+def test_simulate_writes_the_loads_files_and_the_report_has_the_section(tmp_path: Path) -> None:
+    from modalink.analyses import summarize
+    from modalink.analyses.run import RunResult
+    from modalink.cli.main import main
+    from modalink.reports.html import write_report
+
+    scene = _fourbar()
+    path = tmp_path / "fourbar.toml"
+    path.write_text(_fourbar_text())
+    out = tmp_path / "out"
+    assert main(["simulate", str(path), "--path", "direct", "-o", str(out)]) == 0
+    for name in ("loads_direct.csv", "loads_direct.npz", "loads_direct.md", "loads_direct.json"):
+        assert (out / name).stat().st_size > 100, name
+    for name in ("torque_direct.png", "joint_forces_direct.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    peaks = json.loads((out / "loads_direct.json").read_text())["peaks"]
+    assert [p["joint"] for p in peaks] == ["O", "A", "B", "D", "drive torque"]
+    table = np.loadtxt(out / "loads_direct.csv", delimiter=",", skiprows=2)
+    result = transient.simulate(scene, "direct")
+    assert result.joint_forces is not None
+    # the CSV holds the result's values (written with 10 significant digits)
+    np.testing.assert_allclose(table[:, 4:7], result.joint_forces["O"], rtol=1e-9, atol=1e-9)
+    # the report's section, from a run result with this transient only (a whole run of the
+    # four-bar adds the comparison and the stability study: half a minute)
+    report = tmp_path / "report"
+    run_result = RunResult(
+        scene=scene,
+        summary=summarize(scene),
+        modes=None,
+        sweep=None,
+        transients=(result,),
+        comparison=None,
+        stability=None,
+    )
+    write_report(run_result, report)
+    page = (report / "report.html").read_text(encoding="utf-8")
+    assert '<h2 id="loads">' in page
+    assert "torque_direct.png" in page

@@ -44,7 +44,7 @@ def test_fixed_frame_report(tmp_path):
     assert list(result.seconds) == [
         "check", "modes", "transient (direct)", "transient (modal)", "compare", "stability"
     ]  # fmt: skip
-    page = check_report(tmp_path, set(SECTIONS) - {"sweep"})
+    page = check_report(tmp_path, set(SECTIONS) - {"sweep", "loads"})
     assert "Rayleigh damping" in page
     assert json.dumps(result.to_json())  # serialisable
 
@@ -61,7 +61,7 @@ def test_only_requested_stages_run(tmp_path, capsys):
 def test_paper_report(tmp_path):
     scene = load_scene(ROOT / "examples" / "paper_linkage.toml")
     result = run(scene, tmp_path)
-    page = check_report(tmp_path, set(SECTIONS))
+    page = check_report(tmp_path, set(SECTIONS) - {"loads"})  # forces = false
     assert "lumped mass with rotary inertia" in page
     assert result.sweep is not None
     assert len(result.sweep.angles_deg) == 120

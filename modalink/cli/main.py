@@ -149,14 +149,20 @@ def _cmd_kinematics(args: argparse.Namespace) -> Outcome:
 def _cmd_simulate(args: argparse.Namespace) -> Outcome:
     from modalink.analyses.transient import simulate
     from modalink.assembly import load_scene
+    from modalink.reports.loads import loads_text, write_loads
     from modalink.reports.transient import write_simulation
 
     scene = load_scene(args.scene)
     result = simulate(scene, path=args.path, initial=args.initial)
     text = result.to_text()
+    drive = scene.mechanism.drive if scene.mechanism is not None else None
+    if drive is not None and result.joint_forces is not None:  # forces = true
+        text += "\n" + loads_text(result, drive)
     if args.output is not None:
-        omega = scene.mechanism.drive.omega if scene.mechanism is not None else None
+        omega = drive.omega if drive is not None else None
         files = write_simulation(result, args.output, title=scene.title, omega=omega)
+        if drive is not None:
+            files.update(write_loads(result, args.output, drive))
         text += "\n  wrote " + ", ".join(str(p) for p in files.values())
     return Outcome(result.to_json(), text)
 

@@ -13,6 +13,7 @@ import numpy as np
 from modalink.analyses.run import RunResult
 from modalink.assembly.configuration import configure
 from modalink.reports.files import staged_folder, write_text
+from modalink.reports.loads import crank_angles_deg, peak_joint_forces, write_loads
 from modalink.reports.sweep import write_sweep
 from modalink.reports.transient import plot_histories, write_simulation
 from modalink.scene.types import Scene
@@ -20,7 +21,7 @@ from modalink.scene.types import Scene
 __all__ = ["SECTIONS", "write_report"]
 
 #: Section ids of the report, in order (those whose stage did not run are left out).
-SECTIONS = ("model", "modes", "sweep", "transient", "compare", "stability")
+SECTIONS = ("model", "modes", "sweep", "transient", "loads", "compare", "stability")
 
 _CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em;
@@ -228,6 +229,39 @@ def _transient(result: RunResult, files: dict[str, Path]) -> str:
     return "".join(parts)
 
 
+def _loads(scene: Scene, result: RunResult, files: dict[str, Path]) -> str:
+    """The drive torque and joint forces of the first transient with ``forces = true``."""
+    runs = [r for r in result.transients if r.joint_forces is not None]
+    if not runs or scene.mechanism is None:
+        return ""
+    r = runs[0]
+    angles = crank_angles_deg(r, scene.mechanism.drive)
+    rows = [
+        [p["joint"], f"{p['peak_N']:.5g}", f"{p['angle_deg']:.2f}"]
+        for p in peak_joint_forces(r, angles)
+        if "peak_N" in p
+    ]
+    parts = ['<h2 id="loads">Joint forces and drive torque</h2>']
+    torque = files.get(f"torque_png_{r.path}")
+    if torque is not None and r.drive_torque is not None:
+        parts.append(_img(torque.name, "drive torque against crank angle"))
+        if r.rigid_drive_torque is not None:
+            peak = float(np.nanmax(np.abs(r.rigid_drive_torque)))
+            gap = float(np.nanmax(np.abs(r.drive_torque - r.rigid_drive_torque)))
+            parts.append(
+                f"<p>The drive torque ({_e(r.path)} path) against the rigid-body torque from the "
+                f"power balance: their largest difference, the elastic part, is "
+                f"{gap / max(peak, 1e-300):.3g} of the rigid peak {peak:.4g} N m.</p>"
+            )
+    parts.append(_img(files[f"joint_forces_png_{r.path}"].name, "joint forces"))
+    parts.append(_table(["joint", "peak |F| (N)", "at θ (°)"], rows))
+    parts.append(
+        f"<p>Data: <code>{_e(files[f'loads_csv_{r.path}'].name)}</code>, "
+        f"<code>{_e(files[f'loads_md_{r.path}'].name)}</code>.</p>"
+    )
+    return "".join(parts)
+
+
 def _compare(result: RunResult, files: dict[str, Path]) -> str:
     c = result.comparison
     if c is None:
@@ -312,6 +346,9 @@ def _write_files(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Pa
     for r in result.transients:
         for k, p in write_simulation(r, out_dir, title=scene.title, omega=omega).items():
             files[f"simulate_{r.path}_{k}"] = p
+        if scene.mechanism is not None:  # forces = true: drive torque and joint forces
+            for k, p in write_loads(r, out_dir, scene.mechanism.drive).items():
+                files[f"{k}_{r.path}"] = p
     if len(result.transients) == 2:
         files["overlay_png"] = plot_histories(
             list(result.transients), out_dir / "overlay.png",
@@ -337,6 +374,7 @@ def _write_files(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Pa
             _modes(result, files),
             _sweep(result, files),
             _transient(result, files),
+            _loads(scene, result, files),
             _compare(result, files),
             _stability(result, files),
         ]
