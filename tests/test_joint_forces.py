@@ -84,12 +84,48 @@ def test_drive_torque_of_stiff_paper_linkage_equals_rigid_power_balance() -> Non
     assert float(np.max(np.abs(real.drive_torque - real.rigid_drive_torque))) > 0.1 * peak
 
 
-@pytest.mark.parametrize("name", ["paper", "fourbar"])
+def _fourbar_loaded() -> Scene:
+    """The four-bar with point masses at a pin (A), at the rocker's ground pivot (D) and in a
+    link, and a harmonic force and moment at pin B."""
+    text = (
+        _fourbar_text()
+        + """
+[[masses]]
+node = 3
+mass = 0.4
+inertia = [1e-4, 2e-4, 3e-4]
+
+[[masses]]
+node = 5
+mass = 0.3
+inertia = [1e-4, 1e-4, 1e-4]
+
+[[masses]]
+node = 7
+mass = 0.2
+inertia = [2e-4, 1e-4, 1e-4]
+
+[[loads]]
+node = 4
+force = [3.0, -1.0, 2.0]
+moment = [0.1, 0.5, -0.2]
+time = { harmonic = { frequency_hz = 5.0, phase_deg = 30.0 } }
+"""
+    )
+    return parse_scene(text, "fourbar_loaded.toml")
+
+
+@pytest.mark.parametrize("name", ["paper", "fourbar", "fourbar-loaded"])
 def test_drive_torque_of_a_static_state_equals_the_power_balance(name: str) -> None:
     # for U = K⁻¹ R (no elastic rates) the element forces' virtual power along the rigid
     # velocity field is exactly the rigid power balance (k_e kills rigid fields, the joints'
     # reactions do no work): an identity, met to round-off (measured 8e-12 of the peak torque)
-    scene = load_scene(PAPER) if name == "paper" else _fourbar()
+    scenes = {
+        "paper": lambda: load_scene(PAPER),
+        "fourbar": _fourbar,
+        "fourbar-loaded": _fourbar_loaded,
+    }
+    scene = scenes[name]()
     model = parametric_model(scene)
     recovery = load_recovery(scene, model)
     kin = MechanismSolver(scene)
@@ -99,12 +135,13 @@ def test_drive_torque_of_a_static_state_equals_the_power_balance(name: str) -> N
     peak = 0.0
     for theta in np.linspace(0.0, 2.0 * math.pi, 7, endpoint=False):
         state = kin.solve(float(theta), omega=omega, epsilon=0.0)
-        pm = model.at(state)
+        t = 0.013 * theta  # the load's phase
+        pm = model.at(state, t)
         u = spla.spsolve(pm.K.tocsc(), pm.R)
         zero = np.zeros_like(u)
-        got = recovery.at(state, 0.0, u, zero, zero).drive_torque
+        got = recovery.at(state, t, u, zero, zero).drive_torque
         # the reference assembles the model afresh at the position (configure)
-        want = rigid_power_balance(scene, state).torque
+        want = rigid_power_balance(scene, state, t).torque
         worst = max(worst, abs(got - want))
         peak = max(peak, abs(want))
     assert worst <= 1e-9 * peak  # round-off of sums of kN-size forces, 125x the measured
@@ -120,12 +157,23 @@ class _Capture(LoadRecorder):
         _Capture.steps.append((self.state_at(t), t, u.copy(), v.copy(), a.copy()))
 
 
-@pytest.mark.parametrize("name", ["paper", "fourbar"])
-def test_joint_forces_balance_at_every_step(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    scene = _paper() if name == "paper" else _fourbar()
+def _owner(scene: Scene, mesh: Any, elem_body: Any) -> dict[int, str]:
+    """The body that a node's point masses and loads belong to (docs/theory.md §10.2)."""
     assert scene.mechanism is not None
-    assert not scene.masses
-    assert not scene.loads
+    owner = {int(n): str(elem_body[e]) for e, pair in enumerate(mesh.conn) for n in pair}
+    for joint in scene.mechanism.joints:
+        first, second = joint.bodies
+        body = second if first == "ground" else first if second == "ground" else first
+        for node in joint.nodes if joint.node is None else (joint.node,):
+            owner[mesh.index(node)] = body
+    return owner
+
+
+@pytest.mark.parametrize("name", ["paper", "fourbar", "fourbar-loaded"])
+def test_joint_forces_balance_at_every_step(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    scenes = {"paper": _paper, "fourbar": _fourbar, "fourbar-loaded": _fourbar_loaded}
+    scene = scenes[name]()
+    assert scene.mechanism is not None
     _Capture.steps = []
     monkeypatch.setattr(transient, "LoadRecorder", _Capture)
     result = transient.simulate(scene, "direct")
@@ -138,43 +186,51 @@ def test_joint_forces_balance_at_every_step(name: str, monkeypatch: pytest.Monke
     recovery = load_recovery(scene, model, (damping.alpha, damping.beta))
     body_of = mech.body_of_element()
     elem_body = np.array([body_of[int(p)] for p in mesh.parent])
+    owner = _owner(scene, mesh, elem_body)
     # each element's mass from ρ A L; its rigid momentum rate m (a_i + a_j) / 2 is exact for
     # the affine acceleration field of a rigid body, lumped or consistent
     mass = mesh.props["rho"] * mesh.props["A"] * mesh.lengths()
     g = np.asarray(scene.model.gravity)
-    bodies = [b.name for b in mech.bodies]
+    bodies = [b.name for b in mech.bodies if b.name != "ground"]
     peak_f = max(float(np.max(np.abs(f))) for f in result.joint_forces.values())
     peak_m = max(float(np.max(np.abs(m))) for m in result.joint_moments.values())
     third = body = hinge = 0.0
     assert len(_Capture.steps) == len(result.time)
-    for step, (state, _t, u, v, a) in enumerate(_Capture.steps):
+    for step, (state, t, u, v, a) in enumerate(_Capture.steps):
         f = recovery.end_forces(state, u, v, a)
-        # Newton's third law: the first body's element ends at the node take the opposite
+        acc = mesh.interpolate(np.asarray(state.accelerations))
+        # the elastic inertia, and the mass-proportional damping (a drag on the elastic rates)
+        raw = model.raw_displacements(state, a + damping.alpha * v)
+        # each node's own point masses (inertia and weight) less its loads
+        node: dict[int, Any] = {}
+        for pm in scene.masses:
+            n = mesh.index(pm.node)
+            node[n] = node.get(n, 0.0) + pm.mass * (raw[6 * n : 6 * n + 3] + acc[n] - g)
+        for ld in scene.loads:
+            n = mesh.index(ld.node)
+            node[n] = node.get(n, 0.0) - float(ld.time(t)) * np.asarray(ld.force)
+        # Newton's third law: the first body's element ends at the node take the opposite,
+        # less the node's own share
         for joint in mech.joints:
             if joint.type != "revolute" or "ground" in joint.bodies or joint.node is None:
                 continue
             n = mesh.index(joint.node)
-            first = 0.0
+            first = node.get(n, np.zeros(3))
             for end in (0, 1):
                 on = (mesh.conn[:, end] == n) & (elem_body == joint.bodies[0])
                 first = first + f[on, 6 * end : 6 * end + 3].sum(axis=0)
             third = max(third, float(np.max(np.abs(first + result.joint_forces[joint.name][step]))))
             axis = np.asarray(state.body_rotation(joint.bodies[0])) @ np.asarray(joint.axis)
             hinge = max(hinge, abs(float(axis @ result.joint_moments[joint.name][step])))
-        # each body: the forces of its joints balance gravity and its inertia
-        acc = mesh.interpolate(np.asarray(state.accelerations))
-        # the elastic inertia, and the mass-proportional damping (a drag on the elastic rates)
-        raw = model.raw_displacements(state, a + damping.alpha * v)
+        # each body: the forces of its joints balance gravity, its loads and its inertia
         _, m_e, edofs = model.element_matrices(state)
         elastic = np.einsum("eij,ej->ei", m_e, raw[edofs])
         for name_b in bodies:
-            if name_b == "ground":
-                continue
             sel = elem_body == name_b
-            rigid = (mass[sel, None] * 0.5 * (acc[mesh.conn[sel, 0]] + acc[mesh.conn[sel, 1]])).sum(
-                axis=0
-            )
+            ends = 0.5 * (acc[mesh.conn[sel, 0]] + acc[mesh.conn[sel, 1]])
+            rigid = (mass[sel, None] * (ends - g)).sum(axis=0)
             inertia = rigid + elastic[sel][:, [0, 1, 2]].sum(0) + elastic[sel][:, [6, 7, 8]].sum(0)
+            inertia = inertia + sum((x for n, x in node.items() if owner[n] == name_b), np.zeros(3))
             joints = np.zeros(3)
             for joint in mech.joints:
                 force = result.joint_forces[joint.name][step]
@@ -182,7 +238,7 @@ def test_joint_forces_balance_at_every_step(name: str, monkeypatch: pytest.Monke
                     joints += force
                 elif joint.bodies[0] == name_b:
                     joints -= force
-            body = max(body, float(np.max(np.abs(joints + mass[sel].sum() * g - inertia))))
+            body = max(body, float(np.max(np.abs(joints - inertia))))
     # sums of element forces of size peak_f: round-off, measured 8e-12 (third law) and
     # 1.5e-11 (bodies) of the peak joint force
     assert third <= 1e-8 * peak_f

@@ -61,11 +61,14 @@ class StepLoads:
         mean of a prismatic joint's contact nodes).
     drive_torque
         The moment about the drive axis on the driven body (N m), ``nan`` for an unlocked drive.
+    rigid_torque
+        The rigid-body drive torque by the power balance, ``nan`` unless asked for.
     """
 
     forces: FloatArray
     moments: FloatArray
     drive_torque: float
+    rigid_torque: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,15 +103,24 @@ class LoadRecovery:
         u, v, a
             The elastic displacement, velocity and acceleration over the free DOFs.
         """
+        return self._forces(state, u, v, a, self._model.element_matrices(state))[0]
+
+    def _forces(
+        self,
+        state: KinematicState,
+        u: FloatArray,
+        v: FloatArray,
+        a: FloatArray,
+        mats: tuple[FloatArray, FloatArray, NDArray[Any]],
+    ) -> tuple[FloatArray, FloatArray]:
+        """The end forces and the raw ``T(θ) [U, U̇, Ü]`` (``(n_raw, 3)``)."""
         p = self._plan
-        k, m, edofs = self._model.element_matrices(state)
+        k, m, edofs = mats
         raw = self._model.raw_displacements(state, np.column_stack([u, v, a]))
         ue = raw[edofs]  # (E, 12, 3)
         conn = p["conn"]
         acc = p["interpolate"](np.asarray(state.accelerations))
-        alpha = np.zeros((p["n_bodies"] + 1, 3))
-        alpha[: p["n_bodies"]] = state.angular_accelerations
-        ab = alpha[p["elem_body"]]
+        ab = self._alpha(state)[p["elem_body"]]
         rigid = np.concatenate([acc[conn[:, 0]], ab, acc[conn[:, 1]], ab], axis=1)
         rigid[:, 0:3] -= p["gravity"]
         rigid[:, 6:9] -= p["gravity"]
@@ -116,19 +128,23 @@ class LoadRecovery:
         elastic = ue[:, :, 0] + c_k * ue[:, :, 1]
         inertial = ue[:, :, 2] + c_m * ue[:, :, 1] + rigid
         out: FloatArray = np.einsum("eij,ej->ei", k, elastic) + np.einsum("eij,ej->ei", m, inertial)
-        return out
+        return out, raw
 
-    def rigid_torque(self, state: KinematicState, t: float) -> float:
-        """The rigid-body drive torque at ``state`` by the power balance.
-
-        :func:`~modalink.validation.power.rigid_power_balance` on this model's element masses.
-        """
-        _, m, _ = self._model.element_matrices(state)
-        balance = rigid_power_balance(self.scene, state, t, element_mass=m, mesh=self._plan["mesh"])
-        return balance.torque
+    def _alpha(self, state: KinematicState) -> FloatArray:
+        """Each body's angular acceleration, and zero for the ground last."""
+        nb = self._plan["n_bodies"]
+        alpha = np.zeros((nb + 1, 3))
+        alpha[:nb] = state.angular_accelerations
+        return alpha
 
     def at(
-        self, state: KinematicState, t: float, u: FloatArray, v: FloatArray, a: FloatArray
+        self,
+        state: KinematicState,
+        t: float,
+        u: FloatArray,
+        v: FloatArray,
+        a: FloatArray,
+        rigid: bool = False,
     ) -> StepLoads:
         """The joint forces, moments and drive torque at one step.
 
@@ -140,13 +156,19 @@ class LoadRecovery:
             Time (for the nodal loads).
         u, v, a
             The elastic displacement, velocity and acceleration over the free DOFs.
+        rigid
+            Also the rigid-body drive torque by the power balance
+            (:func:`~modalink.validation.power.rigid_power_balance`, on the same element
+            masses; it needs a nonzero crank rate).
 
         Returns
         -------
         StepLoads
         """
         p = self._plan
-        f = self.end_forces(state, u, v, a).reshape(-1, 2, 6)
+        mats = self._model.element_matrices(state)
+        f_all, raw = self._forces(state, u, v, a, mats)
+        f = f_all.reshape(-1, 2, 6)
         ends = f[p["end_elem"], p["end_slot"]]  # (P, 6)
         n_j = len(self.joints)
         forces = _sum_rows(p["end_joint"], ends[:, :3], n_j)
@@ -154,16 +176,16 @@ class LoadRecovery:
         ref = _mean_rows(p["ref_joint"], x[p["ref_node"]], n_j)
         arm = x[p["end_node"]] - ref[p["end_joint"]]
         moments = _sum_rows(p["end_joint"], ends[:, 3:] + np.cross(arm, ends[:, :3]), n_j)
-        shares = p["shares"]
-        if shares:
-            raw_a = self._model.raw_displacements(state, a)
+        if p["shares"]:
             acc = p["interpolate"](np.asarray(state.accelerations))
-            alpha = np.zeros((p["n_bodies"] + 1, 3))
-            alpha[: p["n_bodies"]] = state.angular_accelerations
+            alpha = self._alpha(state)
+            c_m = p["rayleigh"][0]
+            # the point mass's elastic inertia and mass-proportional damping, as in M_raw
+            node_rate = raw[:, 2] + c_m * raw[:, 1]
             g = p["gravity"]
-            for j, node, body, mass, inertia, loads in shares:
-                lin = mass * (raw_a[6 * node : 6 * node + 3] + acc[node] - g)
-                rot = inertia * (raw_a[6 * node + 3 : 6 * node + 6] + alpha[body])
+            for j, node, body, mass, inertia, loads in p["shares"]:  # the few joint nodes
+                lin = mass * (node_rate[6 * node : 6 * node + 3] + acc[node] - g)
+                rot = inertia * (node_rate[6 * node + 3 : 6 * node + 6] + alpha[body])
                 for force, moment, fn in loads:
                     s = float(fn(t))
                     lin = lin - s * force
@@ -177,7 +199,14 @@ class LoadRecovery:
             j, frame, axis0 = p["drive"]
             rot_b = np.eye(3) if frame is None else np.asarray(state.rotations[frame])
             torque = float((rot_b @ axis0) @ moments[j])
-        return StepLoads(forces=forces, moments=moments, drive_torque=torque)
+        rigid_torque = float("nan")
+        if rigid:
+            rigid_torque = rigid_power_balance(
+                self.scene, state, t, element_mass=mats[1], mesh=p["mesh"]
+            ).torque
+        return StepLoads(
+            forces=forces, moments=moments, drive_torque=torque, rigid_torque=rigid_torque
+        )
 
 
 def _sum_rows(group: IntArray, rows: FloatArray, n: int) -> FloatArray:
@@ -264,8 +293,10 @@ def load_recovery(
                     for ld in scene.loads
                     if ld.node == node_id
                 ]
+                # a revolute joint to the ground fixes the node: its rotation is the ground's
+                turns = nb if joint.type == "revolute" else b
                 if mass or np.any(inertia) or loads:
-                    shares.append((j, n, b, float(mass), inertia, loads))
+                    shares.append((j, n, turns, float(mass), inertia, loads))
     drive = None
     dj = mech.joint(mech.drive.joint)
     if mech.drive.locked and dj.axis is not None:
@@ -339,13 +370,12 @@ class LoadRecorder:
     def __call__(self, step: int, t: float, u: FloatArray, v: FloatArray, a: FloatArray) -> None:
         """Record the loads of ``step`` (the :data:`~modalink.solvers.time.varying.Observer`)."""
         state = self.state_at(t)
-        loads = self.recovery.at(state, t, u, v, a)
+        loads = self.recovery.at(state, t, u, v, a, rigid=self.rigid and state.omega != 0.0)
         self.forces[step] = loads.forces
         self.moments[step] = loads.moments
         self.torque[step] = loads.drive_torque
+        self.rigid_torque[step] = loads.rigid_torque
         self.theta[step] = state.theta
-        if self.rigid and state.omega != 0.0:
-            self.rigid_torque[step] = self.recovery.rigid_torque(state, t)
 
     def results(self) -> dict[str, Any]:
         """The recorded arrays, read-only.

@@ -615,7 +615,9 @@ def _moving(
         )  # fmt: skip
         modes_used = hist.modes_used
     if recorder is not None and loads is not None:
-        loads.update(recorder.results(), warnings=(recorder.recovery.note,) * bool(recovery.note))
+        loads.update(recorder.results())
+        if recorder.recovery.note:
+            loads["warnings"] = (recorder.recovery.note,)
     timings = dict(hist.timings)
     timings["kinematics"] = kin_seconds[0]
     timings["matrices"] = timings.get("matrices", 0.0) - kin_seconds[0]

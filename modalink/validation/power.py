@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from modalink.assembly.assemble import element_matrices
 from modalink.assembly.configuration import configure
@@ -137,10 +138,7 @@ def rigid_power_balance(
     g_e[:, 6:9] = g
     kinetic = float(np.einsum("ei,eij,ej->", v_e, m_e, a_e))
     potential = -float(np.einsum("ei,eij,ej->", v_e, m_e, g_e))
-    # point masses: the rotary inertia turns with the node's first body (its first element)
-    node_body = np.full(mesh.n_nodes, nb, dtype=np.int64)
-    for end in (1, 0):
-        node_body[mesh.conn[:, end]] = elem_body
+    node_body = _node_bodies(scene, mesh, elem_body, index, nb)
     for pm in scene.masses:
         n = mesh.index(pm.node)
         b = node_body[n]
@@ -160,3 +158,27 @@ def rigid_power_balance(
         omega=omega,
         torque=(kinetic + potential - load) / omega,
     )
+
+
+def _node_bodies(
+    scene: Scene, mesh: Mesh, elem_body: NDArray[np.int64], index: dict[str, int], nb: int
+) -> NDArray[np.int64]:
+    """The body whose rotation each node's rotational DOFs follow (``nb``: the ground).
+
+    A node inside a body turns with it. At a revolute joint the elastic model hinges the second
+    body's element ends, so the node turns with the first body; a joint to the ground (and a
+    locked drive) fixes the node. The second node of a two-node joint follows the first by a
+    rigid link.
+    """
+    assert scene.mechanism is not None
+    out = np.full(mesh.n_nodes, nb, dtype=np.int64)
+    for end in (1, 0):
+        out[mesh.conn[:, end]] = elem_body
+    for joint in scene.mechanism.joints:
+        if joint.type != "revolute":
+            continue
+        first = joint.bodies[0]
+        body = nb if "ground" in joint.bodies else index[first]
+        for node in (joint.node,) if joint.node is not None else joint.nodes:
+            out[mesh.index(node)] = body
+    return out
