@@ -27,6 +27,7 @@ form: its damping forces are left out (the recovery says so in :attr:`LoadRecove
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -352,10 +353,16 @@ class LoadRecorder:
         ``t -> KinematicState`` of the step at time ``t``.
     n_steps
         Number of steps (the recorder holds ``n_steps + 1`` rows).
+    rigid
+        Also record the rigid-body drive torque of the power balance at every step.
     """
 
     def __init__(
-        self, recovery: LoadRecovery, state_at: Any, n_steps: int, rigid: bool = True
+        self,
+        recovery: LoadRecovery,
+        state_at: Callable[[float], KinematicState],
+        n_steps: int,
+        rigid: bool = True,
     ) -> None:
         self.recovery = recovery
         self.state_at = state_at
