@@ -315,3 +315,17 @@ def test_simulate_writes_the_loads_files_and_the_report_has_the_section(tmp_path
     page = (report / "report.html").read_text(encoding="utf-8")
     assert '<h2 id="loads">' in page
     assert "torque_direct.png" in page
+
+
+def test_modal_damping_is_left_out_and_the_run_says_so() -> None:
+    scene = parse_scene(
+        _fourbar_text() + "\n[damping]\nmodal = { xi = 0.02 }\n", "fourbar_modal_damping.toml"
+    )
+    req = scene.analysis.transient
+    assert req is not None
+    result = transient.simulate(
+        scene, "direct", request=dataclasses.replace(req, duration=5 * req.dt, revolutions=None)
+    )
+    assert result.joint_forces is not None
+    assert any("modal damping" in w for w in result.warnings)
+    assert "modal damping" in " ".join(result.to_json()["warnings"])
