@@ -383,6 +383,10 @@ class ParametricModel:
             return out_f
         d = self._data
         t_data = self._t_data(state, self._rotations(state))
+        if u.ndim == 1:
+            # one scatter on T's fixed pattern (no sparse matrix built per call)
+            scattered = np.bincount(d["t_rows"], t_data * u[d["t_cols"]], minlength=d["n_raw"])
+            return np.asarray(scattered, dtype=np.float64)
         t_mat = sp.csr_matrix((t_data, (d["t_rows"], d["t_cols"])), shape=(d["n_raw"], self.n))
         out: FloatArray = np.asarray(t_mat @ u)
         return out
