@@ -2,13 +2,26 @@
 
 Local axes: y along the section's width, z along its height. ``Iy`` is about local y
 (``width * height**3 / 12`` for a rectangle), ``Iz`` about local z.
+
+:func:`extreme_fibres` gives the fibre data of a shape for the stress recovery: the
+half-sizes of a rectangle, the outer radius of a circle or tube, read back from the section's
+own ``A``, ``Iy`` and ``Iz`` (so a scene needs to keep no more than those); a ``generic``
+section has no shape and no fibres.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Literal, NamedTuple
 
-__all__ = ["circle", "rectangle", "rectangle_torsion_constant", "tube"]
+__all__ = [
+    "FibreGeometry",
+    "circle",
+    "extreme_fibres",
+    "rectangle",
+    "rectangle_torsion_constant",
+    "tube",
+]
 
 SectionProps = dict[str, float]
 
@@ -98,3 +111,51 @@ def tube(outer_diameter: float, thickness: float) -> SectionProps:
         "shear_area_y": kappa * area,
         "shear_area_z": kappa * area,
     }
+
+
+class FibreGeometry(NamedTuple):
+    """Where a section's extreme fibres are, in local (y, z) from the centroid.
+
+    Attributes
+    ----------
+    kind
+        ``"rectangle"`` (the extreme fibres are the four corners ``(±cy, ±cz)``) or
+        ``"round"`` (a circle or tube: every point of the outer circle of radius ``cy = cz``).
+    cy, cz
+        Half-width and half-height (m) of a rectangle; the outer radius twice for a round
+        section.
+    """
+
+    kind: Literal["rectangle", "round"]
+    cy: float
+    cz: float
+
+
+def extreme_fibres(shape: str, A: float, Iy: float, Iz: float) -> FibreGeometry | None:
+    """The extreme-fibre geometry of a section shape, from its area and second moments.
+
+    A rectangle ``b × h`` has ``A = b h``, ``Iy = b h³/12``, ``Iz = h b³/12``, so
+    ``h = sqrt(12 Iy / A)`` and ``b = sqrt(12 Iz / A)``. A circle or tube with outer and inner
+    radii ``ro``, ``ri`` has ``A = π (ro² − ri²)`` and ``Iy = Iz = π (ro⁴ − ri⁴)/4``, so
+    ``ro² + ri² = 4 Iy / A`` and ``ro² = (4 Iy / A + A / π) / 2`` (a solid circle: ``ri = 0``).
+
+    Parameters
+    ----------
+    shape
+        The section's ``shape`` (``"rectangle"``, ``"circle"``, ``"tube"``, ``"generic"``).
+    A, Iy, Iz
+        The section's area (m²) and second moments about local y and z (m⁴).
+
+    Returns
+    -------
+    FibreGeometry or None
+        ``None`` for ``"generic"``: its outline is unknown, so no fibre stress is defined.
+    """
+    if shape == "rectangle":
+        return FibreGeometry(
+            "rectangle", 0.5 * math.sqrt(12.0 * Iz / A), 0.5 * math.sqrt(12.0 * Iy / A)
+        )
+    if shape in ("circle", "tube"):
+        ro = math.sqrt(0.5 * (4.0 * Iy / A + A / math.pi))
+        return FibreGeometry("round", ro, ro)
+    return None

@@ -1,9 +1,10 @@
 """Analytic reference solutions for uniform beams, used to validate the finite elements.
 
 Natural frequencies (Euler–Bernoulli for five end conditions, Timoshenko cantilever, torsion
-and axial bars) and static tip responses of cantilevers. Every root is computed here, by a
-sign-change sweep of the characteristic function followed by :func:`scipy.optimize.brentq`;
-no root is typed in.
+and axial bars), static tip responses of cantilevers, and internal forces and extreme-fibre
+stresses of a cantilever, a fixed–fixed beam and a three-hinged portal frame. Every root is
+computed here, by a sign-change sweep of the characteristic function followed by
+:func:`scipy.optimize.brentq`; no root is typed in.
 
 References
 ----------
@@ -20,6 +21,14 @@ References
 .. [5] S. S. Rao, *Vibration of Continuous Systems*, Wiley, 2007, chapters on the
    longitudinal vibration of bars and the torsional vibration of shafts (fixed-free:
    ``ω_k = (2k − 1)πc/(2L)``, ``c = sqrt(E/ρ)`` or ``sqrt(GJ/(ρIp))``).
+.. [6] J. M. Gere, B. J. Goodno, *Mechanics of Materials*, 8th ed., Cengage, 2013: shear
+   force and bending moment of a cantilever by statics (ch. 4), normal stress
+   ``σ = N/A + M_y z/I_y − M_z y/I_z`` of a doubly symmetric section under axial force and
+   bending about both axes (ch. 6, inclined loads; ch. 8, combined loadings), and the
+   bending of a circular section about the resultant moment.
+.. [7] R. C. Hibbeler, *Structural Analysis*, 8th ed., Pearson, 2012, ch. 2 and 4: the
+   three-hinged portal frame is statically determinate; its reactions follow from the three
+   equilibrium equations and the zero moment at the crown hinge.
 """
 
 from __future__ import annotations
@@ -36,18 +45,26 @@ from modalink.vocabulary import FloatArray
 
 __all__ = [
     "BoundaryCondition",
+    "FixedFixedPointLoad",
+    "PortalReactions",
+    "SectionResultant",
     "TipResponse",
     "axial_frequencies_clamped_free",
     "cantilever_tip_axial",
     "cantilever_tip_force",
     "cantilever_tip_moment",
+    "cantilever_section_forces",
     "cantilever_tip_torque",
     "euler_bernoulli_characteristic",
     "euler_bernoulli_frequencies",
     "euler_bernoulli_roots",
+    "fixed_fixed_point_load",
+    "rectangle_extreme_stress",
+    "round_extreme_stress",
     "timoshenko_characteristic_clamped_free",
     "timoshenko_cutoff_frequency",
     "timoshenko_frequencies_clamped_free",
+    "three_hinged_portal_lateral",
     "torsion_frequencies_clamped_free",
 ]
 
@@ -595,3 +612,201 @@ def cantilever_tip_axial(P: float, E: float, A: float, L: float) -> float:
     """Tip elongation ``PL/(EA)`` (m) of a bar clamped at one end under an end axial force."""
     _check_positive(E=E, A=A, L=L)
     return P * L / (E * A)
+
+
+# --------------------------------------------------------------------------------------------
+# internal forces and extreme-fibre stresses
+# --------------------------------------------------------------------------------------------
+
+
+class SectionResultant(NamedTuple):
+    """Internal forces at a cut of a straight member along local ``x``.
+
+    The resultant that the part beyond the cut (larger ``x``) applies to the part before it,
+    components along the local axes: ``N`` (tension positive), shears ``Vy``, ``Vz``, twisting
+    moment ``T`` and bending moments ``My``, ``Mz`` as right-handed vector components.
+    """
+
+    N: float
+    Vy: float
+    Vz: float
+    T: float
+    My: float
+    Mz: float
+
+
+def cantilever_section_forces(
+    force: tuple[float, float, float],
+    moment: tuple[float, float, float],
+    L: float,
+    x: float,
+) -> SectionResultant:
+    """Internal forces at ``x`` of a cantilever clamped at ``x = 0``, loaded at its tip ``x = L``.
+
+    By statics of the part beyond the cut (Gere & Goodno [6]_, ch. 4): the resultant is the
+    tip force ``F`` and the tip moment ``C`` plus the moment of ``F`` about the cut,
+    ``(L − x) e_x × F = (L − x) (0, −F_z, F_y)``. So ``N = F_x``, ``V = (F_y, F_z)``,
+    ``T = C_x``, ``M_y = C_y − (L − x) F_z`` and ``M_z = C_z + (L − x) F_y``; at the root
+    ``|M| = L |F_⊥|`` and at the tip only ``C``.
+
+    Parameters
+    ----------
+    force, moment
+        Tip force (N) and moment (N m), local axes of the beam.
+    L
+        Length (> 0).
+    x
+        Position of the cut, ``0 <= x <= L``.
+
+    Returns
+    -------
+    SectionResultant
+    """
+    _check_positive(L=L)
+    if not 0.0 <= x <= L:
+        raise InputError(f"x must lie in [0, L] = [0, {L!r}], got {x!r}")
+    fx, fy, fz = (float(v) for v in force)
+    cx, cy, cz = (float(v) for v in moment)
+    arm = L - x
+    return SectionResultant(fx, fy, fz, cx, cy - arm * fz, cz + arm * fy)
+
+
+def rectangle_extreme_stress(
+    N: float,
+    My: float,
+    Mz: float,
+    width: float,
+    height: float,
+) -> float:
+    """Largest ``|σ|`` over a ``width × height`` rectangle: ``|N|/A + |M_y|/W_y + |M_z|/W_z``.
+
+    ``σ = N/A + M_y z/I_y − M_z y/I_z`` (Gere & Goodno [6]_) is linear over the section, so its
+    largest magnitude is at a corner, the one where the three terms share a sign;
+    ``W_y = width height²/6`` (bending about y, width along y), ``W_z = height width²/6``.
+    """
+    _check_positive(width=width, height=height)
+    area = width * height
+    wy = width * height**2 / 6.0
+    wz = height * width**2 / 6.0
+    return abs(N) / area + abs(My) / wy + abs(Mz) / wz
+
+
+def round_extreme_stress(
+    N: float,
+    My: float,
+    Mz: float,
+    outer_diameter: float,
+    thickness: float | None = None,
+) -> float:
+    """Largest ``|σ|`` over a circle or tube: ``|N|/A + sqrt(M_y² + M_z²)/W``.
+
+    A round section bends about the resultant moment (every axis is a principal axis), so the
+    extreme fibre is the point of the outer circle furthest from that axis (Gere & Goodno
+    [6]_); ``W = I / r_o`` with ``I = π (r_o⁴ − r_i⁴)/4``. ``thickness`` ``None``: solid.
+    """
+    _check_positive(outer_diameter=outer_diameter)
+    ro = outer_diameter / 2.0
+    ri = 0.0 if thickness is None else ro - thickness
+    if not 0.0 <= ri < ro:
+        raise InputError(f"thickness must lie in (0, {ro!r}], got {thickness!r}")
+    area = math.pi * (ro**2 - ri**2)
+    inertia = math.pi * (ro**4 - ri**4) / 4.0
+    return abs(N) / area + math.hypot(My, Mz) * ro / inertia
+
+
+class FixedFixedPointLoad(NamedTuple):
+    """Reactions of a beam fixed at both ends under a transverse point load.
+
+    Attributes
+    ----------
+    R_left, R_right
+        Support reactions (N), opposite to the load, summing to ``P``.
+    M_left, M_right
+        Fixed-end moments (N m, magnitudes; hogging).
+    M_load
+        Bending moment under the load (N m, magnitude; sagging).
+    """
+
+    R_left: float
+    R_right: float
+    M_left: float
+    M_right: float
+    M_load: float
+
+
+def fixed_fixed_point_load(P: float, L: float, a: float) -> FixedFixedPointLoad:
+    """Reactions and moments of a fixed–fixed beam with a point load ``P`` at ``a`` from the left.
+
+    With ``b = L − a`` (Roark [4]_, Table 8.1, concentrated intermediate load with both ends
+    fixed; Gere & Goodno [6]_, statically indeterminate beams): ``M_left = P a b²/L²``,
+    ``M_right = P a² b/L²``, ``R_left = P b² (3a + b)/L³``, ``R_right = P a² (a + 3b)/L³``, and
+    under the load ``M = R_left a − M_left``. At mid-span every moment is ``PL/8`` and each
+    reaction ``P/2``. Euler–Bernoulli; shear deformation changes the moments unless
+    ``a = L/2`` (by symmetry the slope under the load is zero either way).
+
+    Parameters
+    ----------
+    P
+        Load magnitude (N, >= 0 by convention; the results scale with it).
+    L
+        Span (> 0).
+    a
+        Distance of the load from the left end, ``0 < a < L``.
+
+    Returns
+    -------
+    FixedFixedPointLoad
+    """
+    _check_positive(L=L)
+    if not 0.0 < a < L:
+        raise InputError(f"a must lie in (0, L) = (0, {L!r}), got {a!r}")
+    b = L - a
+    m_left = P * a * b**2 / L**2
+    m_right = P * a**2 * b / L**2
+    r_left = P * b**2 * (3.0 * a + b) / L**3
+    r_right = P * a**2 * (a + 3.0 * b) / L**3
+    return FixedFixedPointLoad(r_left, r_right, m_left, m_right, r_left * a - m_left)
+
+
+class PortalReactions(NamedTuple):
+    """Support reactions of a portal frame in its plane (x horizontal, y up).
+
+    Attributes
+    ----------
+    Hx_left, Vy_left, Hx_right, Vy_right
+        Horizontal and vertical reaction forces at the left and right column bases (N).
+    M_knee
+        Bending moment magnitude at both knees (column tops) (N m).
+    """
+
+    Hx_left: float
+    Vy_left: float
+    Hx_right: float
+    Vy_right: float
+    M_knee: float
+
+
+def three_hinged_portal_lateral(H: float, h: float, span: float) -> PortalReactions:
+    """Three-hinged portal (pinned bases, crown hinge at mid-span) under a lateral load.
+
+    Columns of height ``h`` at ``x = 0`` and ``x = span``, the beam at ``y = h`` with a hinge at
+    ``x = span/2``, a horizontal load ``H`` (along ``+x``) at the top of the left column. The
+    frame is statically determinate (Hibbeler [7]_): moments about the left base give
+    ``V_right = H h / span = −V_left``; the zero moment at the crown hinge of the right half
+    gives ``H_right = −V_right span / (2h) = −H/2``, so ``H_left = −H/2``; the knee moments are
+    ``H h / 2``. The results do not depend on the members' stiffness.
+
+    Parameters
+    ----------
+    H
+        Lateral load (N).
+    h, span
+        Column height and beam span (> 0).
+
+    Returns
+    -------
+    PortalReactions
+    """
+    _check_positive(h=h, span=span)
+    v = H * h / span
+    return PortalReactions(-H / 2.0, -v, -H / 2.0, v, abs(H) * h / 2.0)
