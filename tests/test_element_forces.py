@@ -1,0 +1,510 @@
+"""Element end forces and extreme-fibre stresses against closed forms and equilibrium.
+
+References (``modalink.validation.beams``): the cantilever's internal forces by statics and
+the extreme-fibre stress of a rectangle and a round section (Gere & Goodno, *Mechanics of
+Materials*); the fixed–fixed beam under a point load (Roark's *Formulas for Stress and
+Strain*, Table 8.1); the three-hinged portal frame (Hibbeler, *Structural Analysis*).
+
+Tolerance of the closed-form checks, 1e-10 relative to the load's scale: the Euler–Bernoulli
+element is exact for members loaded at their ends (its stiffness is the exact one of such a
+member), and every load here is nodal, so the end forces carry only the round-off of the solve
+and of the products ``k Λ u`` (measured: at most 6e-13 of the load's scale, on the slender
+skewed cantilever; 1e-16 on the fixed–fixed beam, 9e-14 on the portal); 1e-10 leaves more
+than two orders of magnitude for other machines' BLAS.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from builders import element, header, hinge, nodes_table, support, vec
+
+import modalink
+from modalink.analyses.stresses import (
+    StressRecovery,
+    modal_stresses,
+    static_stresses,
+)
+from modalink.elements import beam
+from modalink.elements.forces import end_forces, section_forces
+from modalink.exceptions import InputError
+from modalink.solvers.eigen import solve_modes
+from modalink.solvers.time import LinearSystem, ModalSuperposition, Newmark
+from modalink.validation.beams import (
+    cantilever_section_forces,
+    fixed_fixed_point_load,
+    rectangle_extreme_stress,
+    round_extreme_stress,
+    three_hinged_portal_lateral,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+#: closed forms: round-off only (module docstring)
+CLOSED = 1e-10
+WIDTH, HEIGHT = 0.01, 0.02
+PORTAL_B, PORTAL_H = 0.2, 0.3
+
+
+def load(node: int, force=(0.0, 0.0, 0.0), moment=(0.0, 0.0, 0.0)) -> str:
+    return f"[[loads]]\nnode = {node}\nforce = {vec(force)}\nmoment = {vec(moment)}\n"
+
+
+def no_gravity(text: str) -> str:
+    return text.replace("[model]\n", "[model]\ngravity = [0.0, 0.0, 0.0]\n", 1)
+
+
+def round_section(text: str, shape: str) -> str:
+    """Replace the rectangle ``bar`` of :func:`builders.header` by a circle or a tube."""
+    rect = f'shape = "rectangle"\nwidth = {WIDTH!r}\nheight = {HEIGHT!r}\n'
+    new = (
+        'shape = "circle"\ndiameter = 0.03\n'
+        if shape == "circle"
+        else 'shape = "tube"\nouter_diameter = 0.05\nthickness = 0.004\n'
+    )
+    assert rect in text
+    return text.replace(rect, new)
+
+
+def free_body(points, forces, moments, cut):
+    """Section resultant at ``cut`` from the forces on the part before it (global axes).
+
+    The part before the cut is in equilibrium under the external forces on it and the
+    resultant ``S`` that the part beyond applies, so ``S = −Σ F`` and
+    ``M_S = −Σ [(x_k − cut) × F_k + C_k]``.
+    """
+    f = -np.sum(forces, axis=0)
+    m = -np.sum(np.cross(np.asarray(points) - cut, forces) + np.asarray(moments), axis=0)
+    return f, m
+
+
+def frames(config):
+    mesh = config.mesh
+    _, R = beam.element_frames(
+        mesh.coords[mesh.conn[:, 0]], mesh.coords[mesh.conn[:, 1]], mesh.vecxz
+    )
+    return R
+
+
+# ------------------------------------------------------------------------------- cantilever
+
+
+@pytest.mark.parametrize("shape", ["rectangle", "circle", "tube"])
+def test_cantilever_tip_load_end_forces_and_root_stress_equal_statics(shape):
+    """A skewed 4-element cantilever under a general tip force and moment: N, V, T, M at every
+    element end equal statics; the largest |σ| is at the root and equals the closed form."""
+    d = np.array([1.0, 2.0, -0.5])
+    d /= np.linalg.norm(d)
+    length = 1.3
+    vecxz = (0.3, -0.2, 1.0)
+    force, moment = (35.0, -120.0, 80.0), (4.0, -6.0, 9.0)
+    text = header() + nodes_table({1: (0.0, 0.0, 0.0), 2: tuple(length * d)})
+    text += element(1, 1, 2, vecxz=vecxz, subdivide=4) + support(1) + load(2, force, moment)
+    if shape != "rectangle":
+        text = round_section(text, shape)
+    scene = modalink.parse_scene(no_gravity(text))
+    config = scene.at()
+    st = static_stresses(config)
+    R = frames(config)
+    assert np.allclose(R, R[0])  # one straight member: every piece has the frame of the whole
+    f_loc, m_loc = R[0] @ np.array(force), R[0] @ np.array(moment)
+    sections = section_forces(st.end_forces)  # (E, 2, 6)
+    lengths = config.mesh.lengths()
+    x = np.concatenate([[0.0], np.cumsum(lengths)])
+    scale = np.linalg.norm(force) * length + np.linalg.norm(moment)
+    for e in range(4):
+        for end in (0, 1):
+            ref = cantilever_section_forces(
+                tuple(f_loc), tuple(m_loc), length, min(float(x[e + end]), length)
+            )
+            np.testing.assert_allclose(sections[e, end], ref, rtol=0.0, atol=CLOSED * scale)
+
+    root = cantilever_section_forces(tuple(f_loc), tuple(m_loc), length, 0.0)
+    if shape == "rectangle":
+        expected = rectangle_extreme_stress(root.N, root.My, root.Mz, WIDTH, HEIGHT)
+    elif shape == "circle":
+        expected = round_extreme_stress(root.N, root.My, root.Mz, 0.03)
+    else:
+        expected = round_extreme_stress(root.N, root.My, root.Mz, 0.05, 0.004)
+    s = st.stresses
+    assert s.end[0] == 1  # the root is end 1 of the first piece
+    assert int(np.argmax(np.abs(s.sigma))) == 0
+    assert abs(abs(s.sigma[0]) - expected) <= CLOSED * expected
+    # the fibre reported gives the same stress by the section formula
+    sec = scene.sections["bar"]
+    n_, my, mz = sections[0, 0, 0], sections[0, 0, 4], sections[0, 0, 5]
+    at_fibre = n_ / sec.A + my * s.z[0] / sec.Iy - mz * s.y[0] / sec.Iz
+    assert abs(at_fibre - s.sigma[0]) <= CLOSED * expected
+
+
+# --------------------------------------------------------------------------------- fixed-fixed
+
+
+def test_fixed_fixed_mid_span_load_moments_pl_over_8_and_shear_p_over_2():
+    """Fixed–fixed beam, point load P at mid-span: M = PL/8 hogging at the ends, PL/8 sagging
+    under the load, V = P/2 (Roark Table 8.1), in the vector sign convention of
+    modalink.elements.forces (M_y > 0 stretches the +z fibres: hogging for a load along −z)."""
+    span, P = 2.0, 500.0
+    text = header() + nodes_table({1: (0.0, 0.0, 0.0), 2: (span, 0.0, 0.0), 3: (span / 2, 0, 0)})
+    text += element(1, 1, 3, subdivide=2) + element(2, 3, 2, subdivide=2)
+    text += support(1) + support(2) + load(3, (0.0, 0.0, -P))
+    scene = modalink.parse_scene(no_gravity(text))
+    st = static_stresses(scene.at())
+    ref = fixed_fixed_point_load(P, span, span / 2)
+    assert math.isclose(ref.M_left, P * span / 8)
+    assert math.isclose(ref.R_left, P / 2)
+    s = section_forces(st.end_forces)
+    order = np.argsort(scene.at().mesh.coords[scene.at().mesh.conn[:, 0], 0])
+    s = s[order]  # pieces from x = 0 to x = L
+    scale = P * span
+    tol = CLOSED * scale
+    assert abs(s[0, 0, 4] - ref.M_left) <= tol  # left end, hogging
+    assert abs(s[-1, 1, 4] - ref.M_right) <= tol  # right end, hogging
+    assert abs(s[1, 1, 4] + ref.M_load) <= tol  # under the load, sagging
+    assert abs(s[2, 0, 4] + ref.M_load) <= tol
+    np.testing.assert_allclose(s[:2, :, 2], -ref.R_left, rtol=0.0, atol=tol)  # V_z left half
+    np.testing.assert_allclose(s[2:, :, 2], ref.R_right, rtol=0.0, atol=tol)
+    for k in (0, 1, 3, 5):  # no axial force, no in-plane shear or moment, no twist
+        assert np.max(np.abs(s[..., k])) <= tol
+    # the quarter points: the moment is zero there (linear from PL/8 to −PL/8)
+    assert abs(s[0, 1, 4]) <= tol
+    assert abs(s[3, 0, 4]) <= tol
+    sigma = rectangle_extreme_stress(0.0, ref.M_left, 0.0, WIDTH, HEIGHT)
+    assert np.max(np.abs(st.stresses.sigma)) == pytest.approx(sigma, rel=CLOSED, abs=0.0)
+
+
+# ------------------------------------------------------------------------------------ portal
+
+
+def test_three_hinged_portal_lateral_load_equals_statics():
+    """Three-hinged portal (pinned bases, crown hinge) under a lateral load at a knee: every
+    element end's N, V, M equal the statics of the determinate frame (Hibbeler), the hinged
+    end carries no moment about the hinge axis, and the knee stress is the closed form."""
+    h, span, H = 3.0, 4.0, 1000.0
+    pts = {1: (0.0, 0.0, 0.0), 2: (0.0, h, 0.0), 3: (span / 2, h, 0.0), 4: (span, h, 0.0)}
+    pts[5] = (span, 0.0, 0.0)
+    # a stocky section: the round-off of the solve grows with the ratio of axial to bending
+    # stiffness, A L² / I (3e5 for the 1 x 2 cm bar at these lengths: 4e-11 measured)
+    text = header(width=PORTAL_B, height=PORTAL_H) + nodes_table(pts)
+    text += element(1, 1, 2, subdivide=2) + element(2, 2, 3) + element(3, 3, 4)
+    text += element(4, 4, 5, subdivide=2)
+    pinned = ["ux", "uy", "uz", "rx", "ry"]
+    text += support(1, pinned) + support(5, pinned) + hinge(3, (0.0, 0.0, 1.0), [3])
+    text += load(2, (H, 0.0, 0.0))
+    scene = modalink.parse_scene(no_gravity(text))
+    config = scene.at()
+    st = static_stresses(config)
+    ref = three_hinged_portal_lateral(H, h, span)
+    mesh = config.mesh
+    R = frames(config)
+    s = section_forces(st.end_forces)
+    # external forces along the chain 1 -> 2 -> 3 -> 4 -> 5: base reaction, knee load
+    base = np.array(pts[1])
+    reaction = np.array([ref.Hx_left, ref.Vy_left, 0.0])
+    knee = np.array(pts[2])
+    scale = H * h
+    chain_x = {1: 0.0, 2: h, 3: h + span / 2, 4: h + span, 5: 2 * h + span}
+    worst = 0.0
+    for e in range(mesh.n_elements):
+        for end in (0, 1):
+            cut = mesh.coords[mesh.conn[e, end]]
+            # distance along the chain, to know whether the knee load is before the cut
+            # (at the knee itself: before the beam's first end, not the column's last)
+            along = _chain_position(cut, pts, chain_x)
+            pts_before, f_before = [base], [reaction]
+            if along > chain_x[2] or (along == chain_x[2] and end == 0):
+                pts_before.append(knee)
+                f_before.append(np.array([H, 0.0, 0.0]))
+            f, m = free_body(pts_before, f_before, np.zeros((len(f_before), 3)), cut)
+            expected = np.concatenate([R[e] @ f, R[e] @ m])
+            worst = max(worst, float(np.max(np.abs(s[e, end] - expected))))
+    assert worst <= CLOSED * scale
+    # the crown hinge: the element end released about z carries no moment about z
+    e3 = mesh.pieces[3][0]
+    assert abs(st.end_forces[e3, 5]) <= CLOSED * scale  # local z of element 3 is global z
+    # the knee moment and stress
+    knee_elem = mesh.pieces[1][-1]
+    assert abs(abs(s[knee_elem, 1, 5]) - ref.M_knee) <= CLOSED * scale
+    n_knee = s[knee_elem, 1, 0]
+    assert abs(n_knee - H * h / span) <= CLOSED * H  # the left column is in tension
+    # in-plane bending of a column is about its local z, along the width
+    sigma = rectangle_extreme_stress(n_knee, 0.0, ref.M_knee, PORTAL_B, PORTAL_H)
+    assert abs(abs(st.stresses.sigma[knee_elem]) - sigma) <= CLOSED * sigma
+
+
+def _chain_position(x, pts, chain_x):
+    """Arc length of the point ``x`` along the chain of nodes 1..5 (it lies on a member)."""
+    for a, b in ((1, 2), (2, 3), (3, 4), (4, 5)):
+        pa, pb = np.array(pts[a]), np.array(pts[b])
+        seg = pb - pa
+        t = float(np.dot(x - pa, seg) / np.dot(seg, seg))
+        if -1e-12 <= t <= 1 + 1e-12 and np.linalg.norm(pa + t * seg - x) < 1e-12:
+            return chain_x[a] + t * (chain_x[b] - chain_x[a])
+    raise AssertionError(f"{x} is not on the frame")
+
+
+# ------------------------------------------------------------------------------- equilibrium
+
+
+def _space_frame(mass: str = "consistent") -> modalink.CheckedScene:
+    """A 3-D frame of four members in different directions, clamped at two ends."""
+    pts = {
+        1: (0.0, 0.0, 0.0),
+        2: (0.0, 0.0, 1.2),
+        3: (0.9, 0.3, 1.4),
+        4: (1.1, 1.0, 0.9),
+        5: (1.3, 1.2, 0.0),
+    }
+    text = header(mass=mass) + nodes_table(pts)
+    text += element(1, 1, 2, subdivide=2) + element(2, 2, 3, vecxz=(0.2, 1.0, 0.1))
+    text += element(3, 3, 4, subdivide=3) + element(4, 4, 5, vecxz=(1.0, 0.0, 0.0))
+    text += support(1) + support(5)
+    text += load(3, (120.0, -40.0, -300.0), (5.0, 12.0, -7.0)) + load(4, (0.0, 80.0, 0.0))
+    return modalink.parse_scene(text)
+
+
+def test_every_element_is_in_equilibrium_and_the_nodes_balance_the_loads():
+    """Each element's end forces balance (forces and moments about end 1) to round-off; the
+    assembled end forces Tᵀ Σ Λᵀ f are K U, and they balance the applied loads (with gravity)
+    at every free DOF."""
+    scene = _space_frame()
+    config = scene.at()
+    st = static_stresses(config)
+    f = st.end_forces
+    lengths = config.mesh.lengths()
+    scale = float(np.max(np.abs(f)))
+    force_sum = f[:, 0:3] + f[:, 6:9]
+    arm = np.zeros_like(f[:, 0:3])
+    arm[:, 0] = lengths
+    moment_sum = f[:, 3:6] + f[:, 9:12] + np.cross(arm, f[:, 6:9])
+    # round-off of k u with entries up to EA/L u (measured 1.5e-14 of the largest end force)
+    assert np.max(np.abs(force_sum)) <= 1e-11 * scale
+    assert np.max(np.abs(moment_sum)) <= 1e-11 * scale
+    # nodal balance: Tᵀ Σ_e Λᵀ f_e = R over the free DOFs
+    mats = config.matrices()
+    R_frames = frames(config)
+    glob = np.einsum("eji,enj->eni", R_frames, f.reshape(-1, 4, 3)).reshape(-1, 12)
+    raw = np.zeros(mats.T.shape[0])
+    np.add.at(raw, config.transformation.element_dofs, glob)
+    load_vec = config.load_vector(mats)
+    nodal = mats.T.T @ raw
+    ku = mats.K @ st.U
+    # the same products in another order: round-off of |K| |U| (measured 4e-17)
+    bound = float(np.max(abs(mats.K) @ np.abs(st.U)))
+    assert np.max(np.abs(nodal - ku)) <= 1e-12 * bound
+    # and the loads: the backward error of the solve, amplified by cancellation in K U
+    # (measured 1e-11 of the largest load)
+    assert np.max(np.abs(nodal - load_vec)) <= 1e-8 * np.max(np.abs(load_vec))
+
+
+def test_dynamic_end_forces_of_a_mode_balance_at_every_free_dof():
+    """In free vibration in mode φ (Ü = −ω² φ) the dynamic end forces k u + m ü assemble to
+    (K − ω² M) φ = 0 at every free DOF; the elastic end forces alone do not (the interior
+    inertia that k u leaves out)."""
+    scene = _space_frame()
+    config = scene.at()
+    mats = config.matrices()
+    modes = solve_modes(mats.K, mats.M, 3, solver="dense")
+    rec = StressRecovery.for_structure(config)
+    phi = modes.shapes[:, 2]
+    w2 = float(modes.eigenvalues[2])
+    R_frames = frames(config)
+
+    def assembled(f):
+        glob = np.einsum("eji,enj->eni", R_frames, f.reshape(-1, 4, 3)).reshape(-1, 12)
+        raw = np.zeros(mats.T.shape[0])
+        np.add.at(raw, config.transformation.element_dofs, glob)
+        return mats.T.T @ raw
+
+    elastic = assembled(rec.end_forces(phi))
+    dynamic = assembled(rec.end_forces(phi, accelerations=-w2 * phi))
+    # the eigen-residual of the certified mode (<= 1e-8 relative, docs/theory.md §3.3;
+    # measured 4.7e-11)
+    assert np.max(np.abs(dynamic)) <= 1e-8 * np.max(np.abs(elastic))
+    assert np.max(np.abs(elastic)) > 0.1 * np.max(np.abs(mats.K @ phi))
+
+
+def test_kernel_end_forces_equal_k_local_of_the_local_displacements():
+    """elements.forces.end_forces is k_local (Λ u): checked against the explicit product."""
+    rng = np.random.default_rng(3)
+    n = 5
+    xi = rng.normal(size=(n, 3))
+    xj = xi + rng.normal(size=(n, 3))
+    L, R = beam.element_frames(xi, xj, (0.1, 0.2, 1.0))
+    k = beam.stiffness_local(L, 2e11, 8e10, 1e-4, 2e-8, 3e-8, 4e-8, 8e-5, 8e-5, "timoshenko")
+    u = rng.normal(size=(n, 12))
+    lam = np.zeros((n, 12, 12))
+    for b in range(4):
+        lam[:, 3 * b : 3 * b + 3, 3 * b : 3 * b + 3] = R
+    expected = np.einsum("eab,eb->ea", k, np.einsum("eab,eb->ea", lam, u))
+    got = end_forces(k, R, u)
+    np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-12 * np.max(np.abs(expected)))
+    with pytest.raises(InputError, match="m_local and a_e go together"):
+        end_forces(k, R, u, m_local=k)
+    with pytest.raises(InputError, match="u_e must have shape"):
+        end_forces(k, R, u[:, :6])
+
+
+# ------------------------------------------------------------------------- modal vs direct
+
+
+def test_modal_with_every_mode_gives_the_direct_stresses():
+    """Fixed structure, a step load: the stresses of the modal path with every mode (Newmark
+    per mode) equal the direct Newmark path's at every step, and the modal stresses combine
+    linearly to the static stresses (U = Σ φ φᵀR / ω²)."""
+    scene = _space_frame()
+    config = scene.at()
+    mats = config.matrices()
+    R0 = config.load_vector(mats)
+    rec = StressRecovery.for_structure(config)
+    modes = solve_modes(mats.K, mats.M, mats.n, solver="dense")
+    system = LinearSystem(K=mats.K, M=mats.M, C=None, load=lambda t: R0)
+    dt, steps = 2e-4, 60
+    direct = Newmark().solve(system, None, None, dt, steps)
+    modal = ModalSuperposition(modes.shapes, np.sqrt(modes.eigenvalues), newmark=Newmark())
+    via_modes = modal.solve(system, None, None, dt, steps)
+    s_direct = rec.sections(direct.u.T)  # (steps + 1, E, 2, 6)
+    s_modal = rec.sections(via_modes.u.T)
+    scale = float(np.max(np.abs(s_direct)))
+    # the same discrete equations in two bases (docs/theory.md §5.1): round-off of the
+    # modal transformation, about cond(Φ) ε (measured 1.8e-12 of the peak)
+    assert np.max(np.abs(s_modal - s_direct)) <= 1e-9 * scale
+    peak_direct = rec.peak_over((k, k * dt, direct.u[k], None) for k in range(steps + 1))
+    peak_modal = rec.peak_over((k, k * dt, via_modes.u[k], None) for k in range(steps + 1))
+    np.testing.assert_allclose(peak_modal.sigma, peak_direct.sigma, rtol=1e-9, atol=0.0)
+
+    # static: the modal sections, weighted by φᵀR/ω², sum to the direct static sections
+    ms = rec.sections(modes.shapes)  # (k, E, 2, 6)
+    weights = (modes.shapes.T @ R0) / modes.eigenvalues
+    combined = np.einsum("k,k...->...", weights, ms)
+    static = static_stresses(config)
+    expected = section_forces(static.end_forces)
+    # the sum over the whole spectrum divides by ω² from the lowest to the highest mode:
+    # cond(K) ε (measured 4.7e-11 of the peak)
+    assert np.max(np.abs(combined - expected)) <= 1e-8 * np.max(np.abs(expected))
+    # the modal stresses themselves: per mode, the worst fibre of each element
+    mode_st = modal_stresses(rec, modes.shapes[:, :4])
+    assert mode_st.stresses.sigma.shape == (4, config.mesh.n_elements)
+    per = mode_st.per_scene_element()
+    assert set(per) == {1, 2, 3, 4}
+    assert all(len(v) == 4 for v in per.values())
+
+
+# ---------------------------------------------------------------------------------- tracker
+
+
+def test_tracker_keeps_each_elements_peak_with_its_step_end_and_fibre():
+    """peak_over equals the brute-force maximum over the stored stresses of every state."""
+    scene = _space_frame()
+    config = scene.at()
+    mats = config.matrices()
+    R0 = config.load_vector(mats)
+    rec = StressRecovery.for_structure(config)
+    system = LinearSystem(K=mats.K, M=mats.M, C=None, load=lambda t: R0 * math.cos(900 * t))
+    hist = Newmark().solve(system, None, None, 2e-4, 40)
+    every = rec.element_stresses(hist.u.T)  # (steps + 1, E)
+    peaks = rec.peak_over((k, 2e-4 * k, hist.u[k], None) for k in range(41))
+    k_best = np.argmax(np.abs(every.sigma), axis=0)
+    cols = np.arange(config.mesh.n_elements)
+    np.testing.assert_array_equal(peaks.step, k_best)
+    # one state at a time against all at once: einsum's summation order differs by an ulp
+    np.testing.assert_allclose(peaks.sigma, every.sigma[k_best, cols], rtol=1e-13, atol=0.0)
+    np.testing.assert_array_equal(peaks.end, every.end[k_best, cols])
+    np.testing.assert_array_equal(peaks.y, every.y[k_best, cols])
+    assert np.all(np.isnan(peaks.theta))  # a fixed structure has no crank angle
+    doc = peaks.to_json()
+    assert set(doc["peak_stress_pa"]) == {"1", "2", "3", "4"}
+    top = peaks.most_loaded(1)[0]
+    assert doc["where"][top]["sigma_pa"] == pytest.approx(float(peaks.sigma[top]))
+
+
+def test_generic_section_has_no_stress_and_the_others_keep_theirs():
+    """A "generic" section has no outline: its stress is None (not invented), its forces are."""
+    text = _space_frame_text_with_generic()
+    scene = modalink.parse_scene(text)
+    config = scene.at()
+    st = static_stresses(config)
+    generic = list(config.mesh.pieces[2])
+    assert np.all(np.isnan(st.stresses.sigma[generic]))
+    assert np.all(st.stresses.end[generic] == 0)
+    assert np.all(np.isfinite(st.end_forces[generic]))
+    others = [e for e in range(config.mesh.n_elements) if e not in generic]
+    assert np.all(np.isfinite(st.stresses.sigma[others]))
+    rec = StressRecovery.for_structure(config)
+    peaks = rec.peak_over([(0, 0.0, st.U, None)])
+    per = peaks.per_scene_element()
+    assert per[2] is None
+    assert per[1] is not None
+    assert peaks.to_json()["where"][generic[0]]["sigma_pa"] is None
+
+
+def _space_frame_text_with_generic() -> str:
+    scene_text = (
+        header()
+        + '[sections.gen]\nshape = "generic"\nA = 2e-4\nIy = 6.7e-9\nIz = 1.7e-9\nJ = 4.6e-9\n'
+    )
+    pts = {1: (0.0, 0.0, 0.0), 2: (0.0, 0.0, 1.0), 3: (1.0, 0.0, 1.0)}
+    scene_text += (
+        nodes_table(pts)
+        + element(1, 1, 2)
+        + element(2, 2, 3).replace('section = "bar"', 'section = "gen"')
+    )
+    scene_text += support(1) + load(3, (0.0, 50.0, -100.0))
+    return scene_text
+
+
+def test_bad_input_is_refused_with_a_message():
+    scene = _space_frame()
+    rec = StressRecovery.for_structure(scene.at())
+    with pytest.raises(InputError, match="rows"):
+        rec.end_forces(np.zeros(3))
+    with pytest.raises(InputError, match=r"shape \(n,\) or \(n, k\)"):
+        rec.end_forces(np.zeros((2, 2, 2)))
+    from modalink.assembly.parametric import ParametricModel
+
+    not_moving = ParametricModel(
+        scene=scene, dofmap=scene.at().dofmap, exact=False, reason="", _data={}
+    )
+    with pytest.raises(InputError, match="no \\[mechanism\\]"):
+        StressRecovery.for_mechanism(not_moving)
+
+
+# -------------------------------------------------------------------------------- mechanism
+
+
+def test_mechanism_recovery_equals_a_fresh_configuration_at_every_angle():
+    """The mechanism's recovery (θ0 frames turned by the body rotations, T(θ) U of the
+    parametrised model) equals the recovery of a freshly assembled configuration at θ, for
+    the static state U = K⁻¹ R(θ), at several crank angles."""
+    from modalink.assembly.parametric import parametric_model
+    from modalink.kinematics import MechanismSolver
+
+    scene = modalink.load_scene(REPO / "examples" / "paper_linkage.toml")
+    model = parametric_model(scene)
+    assert model.exact
+    rec = StressRecovery.for_mechanism(model)
+    solver = MechanismSolver(scene)
+    track = rec.tracker()
+    for step, deg in enumerate((0.0, 47.0, 133.0, 260.0)):
+        state = solver.solve(math.radians(deg), omega=10.0, epsilon=0.0)
+        config = _configured(scene, state)
+        st = static_stresses(config)
+        ours = rec.end_forces(st.U, state)
+        # the fresh assembly places nodes by the kinematic solution (closure residual ~1e-13 L)
+        # and the parametrised frames are θ0 frames turned: they agree to that round-off
+        # (measured at most 3e-12 of the largest end force)
+        assert np.max(np.abs(ours - st.end_forces)) <= 1e-8 * np.max(np.abs(st.end_forces))
+        track.observe(step, 0.01 * step, st.U, state)
+    peaks = track.peaks()
+    assert np.all(np.isfinite(peaks.theta))
+    assert np.all(np.isin(np.round(np.degrees(peaks.theta), 9), [0.0, 47.0, 133.0, 260.0]))
+    with pytest.raises(InputError, match="kinematic state"):
+        rec.end_forces(st.U)
+
+
+def _configured(scene, state):
+    from modalink.assembly.configuration import configure
+
+    return configure(scene, state.theta, kinematic_state=state)
