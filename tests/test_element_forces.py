@@ -15,6 +15,7 @@ than two orders of magnitude for other machines' BLAS.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -508,3 +509,58 @@ def _configured(scene, state):
     from modalink.assembly.configuration import configure
 
     return configure(scene, state.theta, kinematic_state=state)
+
+
+# ------------------------------------------------------------------------------ modal stress
+
+
+def test_cantilever_first_mode_root_stress_converges_to_the_closed_form_at_h4():
+    """Root stress of the M-normalized first mode of a cantilever: the closed form is
+    M(0) = EI φ''(0) with φ = [cosh βx − cos βx − σ (sinh βx − sin βx)] / sqrt(ρAL)
+    (unit ρA-weighted norm; Blevins Table 8-1), so φ''(0) = 2 β² / sqrt(ρAL) and
+    σ = M(0) c / I. The Hermite element's end moments converge as h⁴ (measured 8.3e-6,
+    5.3e-7, 3.4e-8 at 10, 20, 40 elements; ratio 15.8)."""
+    from builders import cantilever
+
+    from modalink.analyses.modes import modal_analysis
+    from modalink.validation.beams import euler_bernoulli_roots
+
+    E, rho, b, h = 2.0e11, 7850.0, WIDTH, HEIGHT
+    area, iz = b * h, h * b**3 / 12.0  # mode 1 bends about local z (the weak axis)
+    beta = float(euler_bernoulli_roots("clamped-free", 1)[0])
+    sigma = 2.0 * E * iz * beta**2 / math.sqrt(rho * area) * (b / 2.0) / iz
+    errors = []
+    for n in (10, 20):
+        res = modal_analysis(modalink.parse_scene(cantilever(1.0, n)), count=1, stresses=True)
+        assert res.stresses is not None
+        root = res.stresses.stresses
+        assert root.end[0, 0] == 1
+        errors.append(abs(abs(root.sigma[0, 0]) / sigma - 1.0))
+    # 100x the measured error at 20 elements; the rate is the theory's 2⁴ = 16 within 25 %
+    assert errors[1] <= 5e-5
+    assert 12.0 <= errors[0] / errors[1] <= 20.0
+
+
+def test_cli_modes_stresses_json(capsys, tmp_path):
+    """``modalink modes --stresses --json`` adds ``stresses`` (peak |σ| per scene element and
+    mode, equal to modal_stresses of the same modes); without the flag there is none."""
+    from modalink.analyses.modes import modal_analysis
+    from modalink.cli.main import main
+
+    path = tmp_path / "frame.toml"
+    path.write_text(
+        (REPO / "examples" / "paper_linkage.toml").read_text(encoding="utf-8"), encoding="utf-8"
+    )
+    assert main(["modes", str(path), "--count", "3", "--stresses", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    ref = modal_analysis(modalink.load_scene(path), count=3, stresses=True)
+    assert ref.stresses is not None
+    expected = ref.stresses.per_scene_element()
+    got = doc["stresses"]["peak_abs_pa"]
+    assert set(got) == {str(k) for k in expected}
+    for k, values in expected.items():
+        # the same deterministic computation twice (same seed): identical up to threads
+        np.testing.assert_allclose(got[str(k)], values, rtol=1e-9)
+    assert "M" in doc["stresses"]["normalization"]
+    assert main(["modes", str(path), "--count", "3", "--json"]) == 0
+    assert "stresses" not in json.loads(capsys.readouterr().out)

@@ -17,6 +17,7 @@ from modalink.analyses._entry import (
     require_scene,
 )
 from modalink.analyses.slopes import frequency_slopes
+from modalink.analyses.stresses import ModeStresses, StressRecovery, modal_stresses
 from modalink.assembly.configuration import configure
 from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import SceneError
@@ -55,6 +56,9 @@ class ModalAnalysis:
         For a mechanism, df/dθ of each mode (Hz per degree of crank angle) from the
         derivatives of K(θ) and M(θ) (:mod:`modalink.analyses.slopes`); ``None`` for a fixed
         structure.
+    stresses
+        With ``stresses=True``: the extreme-fibre stresses of the M-normalized modes
+        (:func:`modalink.analyses.stresses.modal_stresses`), else ``None``.
     """
 
     modes: Modes
@@ -63,6 +67,7 @@ class ModalAnalysis:
     theta: float | None
     assumptions: str
     slopes_hz_per_deg: NDArray[np.float64] | None = None
+    stresses: ModeStresses | None = None
 
     def to_json(self, include_shapes: bool = False) -> dict[str, Any]:
         """The ``modalink modes --json`` document (docs/cli.md §2.1)."""
@@ -71,6 +76,8 @@ class ModalAnalysis:
         doc["assumptions"] = self.assumptions
         if self.slopes_hz_per_deg is not None:
             doc["slopes_hz_per_deg"] = self.slopes_hz_per_deg.tolist()
+        if self.stresses is not None:
+            doc["stresses"] = self.stresses.to_json()
         if include_shapes:
             doc["shapes"] = {
                 str(int(nid)): {
@@ -102,6 +109,8 @@ class ModalAnalysis:
             f"{c.iterations} iterations, {c.seconds:.3f} s"
         )
         lines.append(f"  DOFs {m.dofs}, massless {m.massless_dofs}")
+        if self.stresses is not None:
+            lines.append(self.stresses.to_text())
         return "\n".join(lines)
 
 
@@ -113,10 +122,13 @@ def modal_analysis(
     theta: float | None = None,
     tolerance: float | None = None,
     seed: int = DEFAULT_SEED,
+    stresses: bool = False,
 ) -> ModalAnalysis:
     """Solve the eigenproblem of a scene at θ0 (or crank angle ``theta``, rad).
 
     Defaults come from the scene's ``[analysis.modes]``, else 10 modes by subspace iteration.
+    With ``stresses`` the result also carries the extreme-fibre stresses of each
+    M-normalized mode (docs/theory.md §10.1).
     """
     fn = "modal_analysis"
     require_scene(fn, scene)
@@ -171,6 +183,9 @@ def modal_analysis(
         with in_scene(scene, "analysis.modes"):
             deriv = parametric_model(scene).derivatives(state)
         slopes = frozen(frequency_slopes(modes.eigenvalues, modes.shapes, deriv.K, deriv.M))
+    mode_stresses = (
+        modal_stresses(StressRecovery.for_structure(config), modes.shapes) if stresses else None
+    )
     n_nodes = config.mesh.n_nodes
     u = np.asarray(mats.T @ modes.shapes)[: 6 * n_nodes]  # (6N, count)
     node_shapes = u.T.reshape(len(modes.eigenvalues), n_nodes, 6)
@@ -182,4 +197,5 @@ def modal_analysis(
         theta=config.theta,
         assumptions=scene.model.describe(),
         slopes_hz_per_deg=slopes,
+        stresses=mode_stresses,
     )

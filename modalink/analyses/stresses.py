@@ -565,6 +565,20 @@ class ModeStresses:
                 out[int(pid)] = [float(v) for v in np.nanmax(cols, axis=1)]
         return out
 
+    def to_text(self) -> str:
+        """Per mode, the most stressed scene element and its peak ``|σ|``."""
+        per = self.per_scene_element()
+        lines = ["  modal stresses (M-normalized modes, Pa per unit modal coordinate):"]
+        count = self.stresses.sigma.shape[0]
+        for k in range(count):
+            values = {eid: v[k] for eid, v in per.items() if v[k] is not None}
+            if not values:
+                lines.append(f"  {k + 1:>4}  no element with a section shape")
+                continue
+            eid = max(values, key=lambda e: values[e] or 0.0)
+            lines.append(f"  {k + 1:>4}  element {eid}: max |σ| {values[eid]:.4g}")
+        return "\n".join(lines)
+
     def to_json(self) -> dict[str, Any]:
         """The ``stresses`` member of ``modalink modes --json --stresses`` (docs/cli.md)."""
         return {

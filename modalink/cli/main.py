@@ -100,6 +100,7 @@ def _cmd_modes(args: argparse.Namespace) -> Outcome:
         theta=None if args.angle_deg is None else math.radians(args.angle_deg),
         tolerance=args.tolerance,
         seed=args.seed,
+        stresses=args.stresses,
     )
     return Outcome(result.to_json(include_shapes=args.shapes), result.to_text())
 
@@ -287,6 +288,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
     p.add_argument("--seed", type=_seed, default=0, help="seed of the random start vectors")
     p.add_argument("--shapes", action="store_true", help="include mode shapes in the JSON")
+    p.add_argument(
+        "--stresses",
+        action="store_true",
+        help="extreme-fibre stress of each element in each M-normalized mode",
+    )
 
     p = command("kinematics", "rigid-body positions, velocities, accelerations", _cmd_kinematics)
     p.add_argument("--angle-deg", type=_finite_float, default=None, help="crank angle (deg)")
