@@ -5,7 +5,8 @@ Offline, once per model (:meth:`StressRecovery.for_structure`,
 its frame at the reference configuration), its end DOFs among the raw DOFs, its body and the
 fibre data of its section. Online, per state: the raw DOFs ``u = T q`` (for a mechanism
 ``T(θ) U`` by :meth:`~modalink.assembly.parametric.ParametricModel.raw_displacements`), one
-gather of the element ends and one ``einsum`` for the end forces. The local stiffness does not
+gather of the element ends and one batched matrix product over all elements for the end forces
+(two on a mechanism: the body rotations, then ``k Λ₀``). The local stiffness does not
 change as an element turns with its body; its frame at θ is ``R_e(θ) = R_e0 R_bᵀ`` (``R_b`` the
 body's rotation from θ0), so ``Λ(θ) u = Λ₀ (R_bᵀ u)`` per 3-vector.
 
@@ -283,8 +284,9 @@ class StressRecovery:
         return out
 
     def _apply(self, blocks: FloatArray, ends: FloatArray, state: KinematicState | None) -> Any:
+        """``blocks (R_bᵀ u)`` per element: batched matrix products (``ends`` ``(..., E, 12)``)."""
         if self.body is None:
-            return np.einsum("eab,...eb->...ea", blocks, ends, optimize=True)
+            return np.matmul(blocks, ends[..., None])[..., 0]
         assert state is not None
         if state.layout.body_names != self.body_names:
             raise InputError(
@@ -293,11 +295,9 @@ class StressRecovery:
             )
         rot = np.concatenate([np.asarray(state.rotations), np.eye(3)[None]], axis=0)
         rb = rot[self.body]  # (E, 3, 3)
-        n = self.n_elements
-        u = ends.reshape(*ends.shape[:-1], 4, 3)
-        return np.einsum(
-            "eanj,ekj,...enk->...ea", blocks.reshape(n, 12, 4, 3), rb, u, optimize=True
-        )
+        # (R_bᵀ u)_j = Σ_k R_b[k, j] u_k for each of the four 3-vectors: u (row) @ R_b
+        w = np.matmul(ends.reshape(*ends.shape[:-1], 4, 3), rb)
+        return np.matmul(blocks, w.reshape(*ends.shape, 1))[..., 0]
 
     def end_forces(
         self,
@@ -433,7 +433,7 @@ class PeakTracker:
     Feed it from an ``observe(step, t, U, U̇, Ü)`` hook of
     :func:`~modalink.solvers.time.varying.direct_varying` (with the step's kinematic state for
     a mechanism): ``tracker.observe(step, t, U, state)``; read :meth:`peaks` at the end. Each
-    call is one gather and one ``einsum`` over all elements.
+    call is one gather and batched products over all elements, no loop over them.
     """
 
     def __init__(self, recovery: StressRecovery) -> None:
@@ -590,7 +590,7 @@ class ModeStresses:
 def modal_stresses(
     recovery: StressRecovery, shapes: ArrayLike, state: KinematicState | None = None
 ) -> ModeStresses:
-    """Stresses of mode shapes (columns over the free DOFs), one ``einsum`` for all modes.
+    """Stresses of mode shapes (columns over the free DOFs), all modes in one batched product.
 
     The shapes of :func:`~modalink.solvers.eigen.solve_modes` are M-normalized
     (``φᵀ M φ = 1``), so the stresses are per unit modal coordinate; their sign is the mode's.
