@@ -564,3 +564,47 @@ def test_cli_modes_stresses_json(capsys, tmp_path):
     assert "M" in doc["stresses"]["normalization"]
     assert main(["modes", str(path), "--count", "3", "--json"]) == 0
     assert "stresses" not in json.loads(capsys.readouterr().out)
+
+
+def test_mechanism_dynamic_end_forces_balance_the_ked_load():
+    """Paper linkage at a moving position, its static elastic state K U = Tᵀ M_raw (g − a_rigid):
+    the dynamic end forces k u + m (a_rigid − g) (the element ends' total acceleration, less
+    gravity) assemble to zero at every free DOF, through the mechanism path of the recovery
+    (θ0 frames turned by the body rotations); k u alone assembles to the KED load."""
+    from modalink.assembly.parametric import parametric_model
+    from modalink.kinematics import MechanismSolver
+
+    scene = modalink.load_scene(REPO / "examples" / "paper_linkage.toml")
+    model = parametric_model(scene)
+    rec = StressRecovery.for_mechanism(model)
+    state = MechanismSolver(scene).solve(math.radians(75.0), omega=30.0, epsilon=50.0)
+    config = _configured(scene, state)
+    st = static_stresses(config)
+    mats = config.matrices()
+    field = config.rigid_acceleration()
+    n_nodes = config.mesh.n_nodes
+    field[: 6 * n_nodes].reshape(n_nodes, 6)[:, :3] -= np.asarray(scene.model.gravity)
+    R_frames = frames(config)
+
+    def assembled(f):
+        glob = np.einsum("eji,enj->eni", R_frames, f.reshape(-1, 4, 3)).reshape(-1, 12)
+        raw = np.zeros(mats.T.shape[0])
+        np.add.at(raw, config.transformation.element_dofs, glob)
+        return mats.T.T @ raw
+
+    elastic = assembled(rec.end_forces(st.U, state))
+    dynamic = assembled(rec.end_forces(st.U, state, raw_accelerations=field))
+    load_vec = config.load_vector(mats)
+    scale = float(np.max(np.abs(load_vec)))
+    # the point masses are no element's: their inertia stays at the nodes
+    point = np.zeros(mats.T.shape[0])
+    for pm in scene.masses:
+        k = config.mesh.index(pm.node)
+        point[6 * k : 6 * k + 3] = pm.mass * field[6 * k : 6 * k + 3]
+        point[6 * k + 3 : 6 * k + 6] = pm.inertia * field[6 * k + 3 : 6 * k + 6]
+    # the solve's backward error, amplified by cancellation in K U (measured 1.8e-11 of the
+    # largest load entry, for both)
+    assert np.max(np.abs(elastic - load_vec)) <= 1e-8 * scale
+    assert np.max(np.abs(dynamic + mats.T.T @ point)) <= 1e-8 * scale
+    with pytest.raises(InputError, match="raw_accelerations"):
+        rec.end_forces(st.U, state, raw_accelerations=np.zeros(3))

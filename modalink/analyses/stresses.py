@@ -304,8 +304,9 @@ class StressRecovery:
         U: ArrayLike,
         state: KinematicState | None = None,
         accelerations: ArrayLike | None = None,
+        raw_accelerations: ArrayLike | None = None,
     ) -> FloatArray:
-        """Local end forces ``k u`` (plus ``m a`` with ``accelerations``) of every element.
+        """Local end forces ``k u`` (plus ``m a`` with accelerations) of every element.
 
         Parameters
         ----------
@@ -314,18 +315,34 @@ class StressRecovery:
         state
             The kinematic state of a mechanism position (required for a mechanism).
         accelerations
-            *Total* accelerations over the free DOFs, same shape as ``U``: the dynamic end
-            forces ``k u + m a``. For a mechanism's elastic state that is the elastic
-            acceleration plus the rigid-body acceleration mapped to the element ends.
+            Accelerations over the free DOFs, same shape as ``U`` (mapped by ``T`` like ``U``).
+        raw_accelerations
+            An acceleration field over the raw DOFs added to them, ``(n_raw,)`` (one state):
+            for a mechanism the rigid-body field ``a_rigid`` less ``g`` on the translations.
 
         Returns
         -------
         ndarray, shape (E, 12) or (k, E, 12)
             End forces acting on each element, local axes (:mod:`modalink.elements.forces`).
+            With accelerations: the dynamic end forces ``k u + m (a_total − g)``, whose
+            assembly balances the nodal loads (docs/theory.md §10.1).
         """
         f = self._apply(self.kt, self._ends(U, state), state)
+        acc: FloatArray | None = None
         if accelerations is not None:
-            f = f + self._apply(self.mt, self._ends(accelerations, state), state)
+            acc = self._ends(accelerations, state)
+        if raw_accelerations is not None:
+            raw = np.asarray(raw_accelerations, dtype=np.float64)
+            n_raw = int(self.element_dofs.max()) + 1
+            if raw.ndim != 1 or raw.shape[0] < n_raw:
+                raise InputError(
+                    f"{self.file}: raw_accelerations must have shape (n_raw,) with n_raw >= "
+                    f"{n_raw}, got {raw.shape}"
+                )
+            field = raw[self.element_dofs]
+            acc = field if acc is None else acc + field
+        if acc is not None:
+            f = f + self._apply(self.mt, acc, state)
         out: FloatArray = np.asarray(f)
         return out
 
