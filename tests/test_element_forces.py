@@ -608,3 +608,86 @@ def test_mechanism_dynamic_end_forces_balance_the_ked_load():
     assert np.max(np.abs(dynamic + mats.T.T @ point)) <= 1e-8 * scale
     with pytest.raises(InputError, match="raw_accelerations"):
         rec.end_forces(st.U, state, raw_accelerations=np.zeros(3))
+
+
+# ---------------------------------------------------------------------- modal truncation
+
+
+def test_stresses_converge_more_slowly_than_displacements_and_the_static_correction_fixes_it():
+    """Modal truncation under a slow load (a (1 − cos Ωt)/2 ramp, Ω = 0.2 ω₁): the peak-stress
+    error exceeds the displacement error and falls more slowly with the mode count; the static
+    correction removes most of it (Chopra, *Dynamics of Structures*, ch. 12: element forces
+    need more modes than displacements; the mode-acceleration method restores the
+    quasi-static part of the omitted modes). Measured errors (translations, relative to the
+    peak; mode counts 4, 10): displacements 0.021, 0.0042; peak stress 0.22, 0.19; peak
+    stress with the correction 8.1e-5, 9.6e-7."""
+    from modalink.analyses.stresses import peak_stress_error
+
+    scene = _space_frame()
+    config = scene.at()
+    mats = config.matrices()
+    R0 = config.load_vector(mats)
+    rec = StressRecovery.for_structure(config)
+    modes = solve_modes(mats.K, mats.M, mats.n, solver="dense")
+    omega = 0.2 * math.sqrt(float(modes.eigenvalues[0]))
+    system = LinearSystem(
+        K=mats.K, M=mats.M, C=None, load=lambda t: R0 * (1.0 - math.cos(omega * t)) / 2.0
+    )
+    dt, steps = 2.0 * math.pi / omega / 400, 400
+    trans = np.array([label in ("ux", "uy", "uz") for _, label in config.dofmap.labels])
+    ref = Newmark().solve(system, None, None, dt, steps)
+    ref_peaks = rec.peak_over((k, k * dt, ref.u[k], None) for k in range(steps + 1))
+    u_peak = float(np.max(np.abs(ref.u[:, trans])))
+
+    def errors(count, correction):
+        modal = ModalSuperposition(
+            modes.shapes[:, :count],
+            np.sqrt(modes.eigenvalues[:count]),
+            newmark=Newmark(),
+            static_correction=correction,
+        ).solve(system, None, None, dt, steps)
+        peaks = rec.peak_over((k, k * dt, modal.u[k], None) for k in range(steps + 1))
+        u_err = float(np.max(np.abs(modal.u[:, trans] - ref.u[:, trans]))) / u_peak
+        return u_err, peak_stress_error(ref_peaks, peaks)
+
+    u4, s4 = errors(4, False)
+    u10, s10 = errors(10, False)
+    _, s4_corrected = errors(4, True)
+    _, s10_corrected = errors(10, True)
+    assert s4 > 3.0 * u4  # measured 10x
+    assert s10 > 10.0 * u10  # measured 45x
+    assert s4 / s10 < 0.5 * (u4 / u10)  # measured 1.2 against 5.1: stresses converge slower
+    assert s4_corrected < 1e-2 * s4  # measured 3.6e-4 of it
+    assert s10_corrected < 1e-2 * s10  # measured 5e-6 of it
+    assert peak_stress_error(ref_peaks, ref_peaks) == 0.0
+
+
+def test_recorded_history_and_the_markdown_table():
+    """A recording tracker keeps every state; its per-element maxima are the peaks; the
+    markdown table has one row per scene element with the peak in MPa."""
+    scene = _space_frame()
+    config = scene.at()
+    mats = config.matrices()
+    R0 = config.load_vector(mats)
+    rec = StressRecovery.for_structure(config)
+    system = LinearSystem(K=mats.K, M=mats.M, C=None, load=lambda t: R0)
+    hist = Newmark().solve(system, None, None, 2e-4, 30)
+    track = rec.tracker(record=True)
+    for k in range(31):
+        track.observe(k, 2e-4 * k, hist.u[k])
+    history = track.history()
+    peaks = track.peaks()
+    assert history.sigma.shape == (31, config.mesh.n_elements)
+    np.testing.assert_array_equal(np.max(np.abs(history.sigma), axis=0), np.abs(peaks.sigma))
+    per = history.per_scene_element()
+    summary = peaks.per_scene_element()
+    for eid, series in per.items():
+        assert series.shape == (31,)
+        assert float(np.max(series)) == summary[eid]
+    table = peaks.to_markdown()
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "---" not in line]
+    assert len(rows) == 1 + 4  # header and the four scene elements
+    top = peaks.most_loaded(1)[0]
+    assert f"{abs(peaks.sigma[top]) / 1e6:.4g}" in table
+    with pytest.raises(InputError, match="record=True"):
+        rec.tracker().history()

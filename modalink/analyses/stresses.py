@@ -53,12 +53,15 @@ if TYPE_CHECKING:
     from modalink.kinematics import KinematicState
 
 __all__ = [
+    "ElementStresses",
     "ModeStresses",
     "PeakStresses",
     "PeakTracker",
     "StaticStresses",
+    "StressHistory",
     "StressRecovery",
     "modal_stresses",
+    "peak_stress_error",
     "static_stresses",
 ]
 
@@ -360,9 +363,12 @@ class StressRecovery:
         """The largest ``|σ|`` of every element over its ends and fibres, ``(..., E)``."""
         return _worst_end(self.stresses(U, state))
 
-    def tracker(self) -> PeakTracker:
-        """A running peak of ``|σ|`` per element, to feed state by state (:class:`PeakTracker`)."""
-        return PeakTracker(self)
+    def tracker(self, record: bool = False) -> PeakTracker:
+        """A running peak of ``|σ|`` per element, to feed state by state (:class:`PeakTracker`).
+
+        ``record``: also keep every state's stresses (:meth:`PeakTracker.history`).
+        """
+        return PeakTracker(self, record=record)
 
     def peak_over(
         self, states: Iterable[tuple[int, float, ArrayLike, KinematicState | None]]
@@ -417,6 +423,28 @@ class PeakStresses:
         order = np.argsort(-mag, kind="stable")
         return [int(e) for e in order[:count] if mag[e] >= 0.0]
 
+    def to_markdown(self) -> str:
+        """A table of the peak ``|σ|`` per scene element: where (piece, end, fibre) and when."""
+        lines = [
+            "| element | peak abs(σ) (MPa) | σ (MPa) | piece | end | fibre y, z (mm) "
+            "| step | time (s) | crank angle (deg) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for pid in np.unique(self.parent):
+            pieces = np.flatnonzero(self.parent == pid)
+            mag = np.abs(self.sigma[pieces])
+            if np.all(np.isnan(mag)):
+                lines.append(f"| {int(pid)} | n/a (generic section) | | | | | | | |")
+                continue
+            e = int(pieces[np.nanargmax(mag)])
+            angle = "" if np.isnan(self.theta[e]) else f"{math.degrees(self.theta[e]):.2f}"
+            lines.append(
+                f"| {int(pid)} | {abs(self.sigma[e]) / 1e6:.4g} | {self.sigma[e] / 1e6:.4g} "
+                f"| {e} | {int(self.end[e])} | {self.y[e] * 1e3:.3g}, {self.z[e] * 1e3:.3g} "
+                f"| {int(self.step[e])} | {self.time[e]:.6g} | {angle} |"
+            )
+        return "\n".join(lines) + "\n"
+
     def to_json(self) -> dict[str, Any]:
         """``{"peak_stress_pa": {...}, "where": [...]}``: per scene element, per mesh element."""
         rows: list[dict[str, Any]] = []
@@ -444,18 +472,78 @@ class PeakStresses:
         }
 
 
+@dataclass(frozen=True)
+class StressHistory:
+    """The extreme-fibre stress of every element at every recorded state.
+
+    Attributes
+    ----------
+    parent
+        ``(E,)`` scene element id of each mesh element.
+    step, time, theta
+        ``(S,)`` the states: step, time (s), crank angle (rad; NaN for a fixed structure).
+    sigma
+        ``(S, E)`` the signed stress of largest magnitude of each element (Pa; NaN: no shape).
+    """
+
+    parent: NDArray[np.int64]
+    step: NDArray[np.int64]
+    time: FloatArray
+    theta: FloatArray
+    sigma: FloatArray
+
+    def per_scene_element(self) -> dict[int, FloatArray]:
+        """Scene element id -> ``(S,)`` the largest ``|σ|`` over its pieces (NaN: no shape)."""
+        mag = np.abs(self.sigma)
+        out: dict[int, FloatArray] = {}
+        for pid in np.unique(self.parent):
+            cols = mag[:, self.parent == pid]
+            out[int(pid)] = read_only(
+                np.full(cols.shape[0], np.nan)
+                if np.all(np.isnan(cols))
+                else np.nanmax(np.where(np.isnan(cols), -np.inf, cols), axis=1)
+            )
+        return out
+
+
+def peak_stress_error(reference: PeakStresses, other: PeakStresses) -> float:
+    """Largest error of the per-element peak ``|σ|``, relative to the reference's largest peak.
+
+    ``max_e | |σ_other|_e − |σ_ref|_e | / max_e |σ_ref|_e`` over the elements that have a
+    stress (the same mesh on both sides): the stress counterpart of the comparison's
+    ``max_rel_error`` of the displacements.
+
+    Raises
+    ------
+    InputError
+        If the two belong to different meshes, or no element has a stress.
+    """
+    if not np.array_equal(reference.parent, other.parent):
+        raise InputError("the two peak-stress results belong to different meshes")
+    ref = np.abs(reference.sigma)
+    oth = np.abs(other.sigma)
+    have = ~np.isnan(ref) & ~np.isnan(oth)
+    if not np.any(have) or float(np.max(ref[have])) <= 0.0:
+        raise InputError("no element has a (nonzero) stress to compare")
+    return float(np.max(np.abs(oth[have] - ref[have])) / np.max(ref[have]))
+
+
 class PeakTracker:
     """Running peak of the extreme-fibre ``|σ|`` per element (the one mutable piece).
 
     Feed it from an ``observe(step, t, U, U̇, Ü)`` hook of
     :func:`~modalink.solvers.time.varying.direct_varying` (with the step's kinematic state for
     a mechanism): ``tracker.observe(step, t, U, state)``; read :meth:`peaks` at the end. Each
-    call is one gather and batched products over all elements, no loop over them.
+    call is one gather and batched products over all elements, no loop over them. With
+    ``record=True`` it also keeps every state's stresses (:meth:`history`, for the time series
+    of the CSV/NPZ outputs and the plots of the most loaded elements).
     """
 
-    def __init__(self, recovery: StressRecovery) -> None:
+    def __init__(self, recovery: StressRecovery, record: bool = False) -> None:
         n = recovery.n_elements
         self._rec = recovery
+        self._record = record
+        self._rows: list[tuple[int, float, float, FloatArray]] = []
         self._mag = np.full(n, -1.0)
         self._sigma = np.full(n, np.nan)
         self._step = np.zeros(n, dtype=np.int64)
@@ -472,6 +560,9 @@ class PeakTracker:
         s = self._rec.element_stresses(U, state)
         if np.any(np.isinf(s.sigma)):
             raise NumericalError(f"{self._rec.file}: the stress became infinite at t = {t:.6g} s")
+        theta = math.nan if state is None else float(state.theta)
+        if self._record:
+            self._rows.append((int(step), float(t), theta, s.sigma))
         mag = np.where(np.isnan(s.sigma), -1.0, np.abs(s.sigma))
         better = mag > self._mag
         if not np.any(better):
@@ -480,10 +571,24 @@ class PeakTracker:
         self._sigma[better] = s.sigma[better]
         self._step[better] = step
         self._time[better] = t
-        self._theta[better] = np.nan if state is None else state.theta
+        self._theta[better] = theta
         self._end[better] = s.end[better]
         self._y[better] = s.y[better]
         self._z[better] = s.z[better]
+
+    def history(self) -> StressHistory:
+        """Every recorded state's stresses (needs ``record=True``)."""
+        if not self._record:
+            raise InputError("this tracker does not record: make it with tracker(record=True)")
+        n = self._rec.n_elements
+        sigma = np.array([row[3] for row in self._rows]).reshape(len(self._rows), n)
+        return StressHistory(
+            parent=self._rec.parent,
+            step=read_only(np.array([row[0] for row in self._rows], dtype=np.int64)),
+            time=read_only(np.array([row[1] for row in self._rows], dtype=np.float64)),
+            theta=read_only(np.array([row[2] for row in self._rows], dtype=np.float64)),
+            sigma=read_only(sigma),
+        )
 
     def peaks(self) -> PeakStresses:
         """The peaks so far (a frozen copy)."""
