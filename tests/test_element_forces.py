@@ -691,3 +691,41 @@ def test_recorded_history_and_the_markdown_table():
     assert f"{abs(peaks.sigma[top]) / 1e6:.4g}" in table
     with pytest.raises(InputError, match="record=True"):
         rec.tracker().history()
+
+
+def test_fixed_base_portal_approaches_kleinlogel_linearly_as_the_members_become_axially_rigid():
+    """Fixed-base portal under a lateral load at the girder: Kleinlogel's moments assume
+    axially rigid members, the beam elements have EA. The FE moments differ by c I/(A h²)
+    (measured c = 5.58 at the base, 0.83 at the top, constant to 4e-5 from A = 0.1 to 10 m²),
+    so the error is within 10 I/(A h²) and falls 100-fold when A grows 100-fold (to 1 %; the
+    ratio measured 100.004: the next term, O((I/(A h²))²), and round-off are far below)."""
+    from modalink.validation.beams import fixed_base_portal_lateral
+
+    h, span, H, inertia = 3.0, 4.0, 1000.0, 1e-5
+    ref = fixed_base_portal_lateral(H, h, span, inertia, inertia)
+    assert math.isclose(ref.M_base + ref.M_top, H * h / 2.0)
+    errors = {}
+    for area in (0.1, 10.0):
+        generic = (
+            f'shape = "generic"\nA = {area!r}\nIy = {inertia!r}\nIz = {inertia!r}\n'
+            f"J = {2 * inertia!r}\n"
+        )
+        text = header().replace(
+            f'shape = "rectangle"\nwidth = {WIDTH!r}\nheight = {HEIGHT!r}\n', generic
+        )
+        pts = {1: (0.0, 0.0, 0.0), 2: (0.0, h, 0.0), 3: (span, h, 0.0), 4: (span, 0.0, 0.0)}
+        text += nodes_table(pts) + element(1, 1, 2) + element(2, 2, 3) + element(3, 3, 4)
+        text += support(1) + support(4) + load(2, (H, 0.0, 0.0))
+        st = static_stresses(modalink.parse_scene(no_gravity(text)).at())
+        s = section_forces(st.end_forces)
+        ratio = inertia / (area * h * h)
+        base = abs(abs(s[0, 0, 5]) / ref.M_base - 1.0)
+        top = abs(abs(s[0, 1, 5]) / ref.M_top - 1.0)
+        assert base <= 10.0 * ratio
+        assert top <= 10.0 * ratio
+        assert abs(abs(s[0, 0, 1]) - ref.V_column) <= 10.0 * ratio * ref.V_column
+        assert abs(abs(s[0, 0, 0]) - ref.N_column) <= 10.0 * ratio * ref.N_column
+        errors[area] = (base, top)
+        assert np.all(np.isnan(st.stresses.sigma))  # a generic section has no fibre stress
+    assert errors[0.1][0] / errors[10.0][0] == pytest.approx(100.0, rel=1e-2)
+    assert errors[0.1][1] / errors[10.0][1] == pytest.approx(100.0, rel=1e-2)

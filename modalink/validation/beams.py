@@ -29,6 +29,10 @@ References
 .. [7] R. C. Hibbeler, *Structural Analysis*, 8th ed., Pearson, 2012, ch. 2 and 4: the
    three-hinged portal frame is statically determinate; its reactions follow from the three
    equilibrium equations and the zero moment at the crown hinge.
+.. [8] A. Kleinlogel, *Rigid Frame Formulas*, F. Ungar, 1958 (translated from *Rahmenformeln*):
+   the single-bay portal with fixed column bases under a horizontal load at the girder, with
+   ``k = (I_girder / I_column)(h / span)``; members axially rigid (the same result follows from
+   the slope-deflection equations of the antisymmetric sway).
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from modalink.vocabulary import FloatArray
 __all__ = [
     "BoundaryCondition",
     "FixedFixedPointLoad",
+    "PortalMoments",
     "PortalReactions",
     "SectionResultant",
     "TipResponse",
@@ -58,6 +63,7 @@ __all__ = [
     "euler_bernoulli_characteristic",
     "euler_bernoulli_frequencies",
     "euler_bernoulli_roots",
+    "fixed_base_portal_lateral",
     "fixed_fixed_point_load",
     "rectangle_extreme_stress",
     "round_extreme_stress",
@@ -810,3 +816,57 @@ def three_hinged_portal_lateral(H: float, h: float, span: float) -> PortalReacti
     _check_positive(h=h, span=span)
     v = H * h / span
     return PortalReactions(-H / 2.0, -v, -H / 2.0, v, abs(H) * h / 2.0)
+
+
+class PortalMoments(NamedTuple):
+    """Bending moments and member forces of a fixed-base portal under a lateral load.
+
+    Attributes
+    ----------
+    M_base
+        Moment magnitude at each column base (N m).
+    M_top
+        Moment magnitude at each column top, equal to the girder's end moments (N m).
+    V_column
+        Shear in each column, ``H/2`` (N).
+    N_column
+        Axial force magnitude in each column (tension in the loaded one), ``2 M_top / span``.
+    """
+
+    M_base: float
+    M_top: float
+    V_column: float
+    N_column: float
+
+
+def fixed_base_portal_lateral(
+    H: float, h: float, span: float, I_column: float, I_girder: float
+) -> PortalMoments:
+    """Fixed-base single-bay portal, horizontal load ``H`` at the girder (Kleinlogel [8]_).
+
+    With ``k = (I_girder / I_column)(h / span)``: ``M_base = (H h / 2)(3k + 1)/(6k + 1)``,
+    ``M_top = (H h / 2) 3k/(6k + 1)``; each column carries ``H/2`` of shear, so
+    ``M_base + M_top = H h / 2``, and the overturning moment is taken by the column axial
+    forces ``± 2 M_top / span``. Members are axially rigid (and without shear deformation):
+    a finite-element model with axial stiffness ``EA`` differs by ``O(I / (A h²))``.
+
+    Parameters
+    ----------
+    H
+        Lateral load (N).
+    h, span
+        Column height and girder span (> 0).
+    I_column, I_girder
+        Second moments of the columns and the girder for in-plane bending (> 0).
+
+    Returns
+    -------
+    PortalMoments
+    """
+    _check_positive(h=h, span=span, I_column=I_column, I_girder=I_girder)
+    k = I_girder / I_column * h / span
+    half = abs(H) * h / 2.0
+    m_top = half * 3.0 * k / (6.0 * k + 1.0)
+    return PortalMoments(
+        half * (3.0 * k + 1.0) / (6.0 * k + 1.0), m_top, abs(H) / 2.0, 2.0 * m_top / span
+    )
