@@ -92,16 +92,25 @@ def frames(config):
 # ------------------------------------------------------------------------------- cantilever
 
 
-@pytest.mark.parametrize("shape", ["rectangle", "circle", "tube"])
-def test_cantilever_tip_load_end_forces_and_root_stress_equal_statics(shape):
+@pytest.mark.parametrize(
+    ("shape", "theory"),
+    [
+        ("rectangle", "euler-bernoulli"),
+        ("circle", "euler-bernoulli"),
+        ("tube", "euler-bernoulli"),
+        ("rectangle", "timoshenko"),
+    ],
+)
+def test_cantilever_tip_load_end_forces_and_root_stress_equal_statics(shape, theory):
     """A skewed 4-element cantilever under a general tip force and moment: N, V, T, M at every
-    element end equal statics; the largest |σ| is at the root and equals the closed form."""
+    element end equal statics (a cantilever is statically determinate, so for the Timoshenko
+    element too); the largest |σ| is at the root and equals the closed form."""
     d = np.array([1.0, 2.0, -0.5])
     d /= np.linalg.norm(d)
     length = 1.3
     vecxz = (0.3, -0.2, 1.0)
     force, moment = (35.0, -120.0, 80.0), (4.0, -6.0, 9.0)
-    text = header() + nodes_table({1: (0.0, 0.0, 0.0), 2: tuple(length * d)})
+    text = header(beam_theory=theory) + nodes_table({1: (0.0, 0.0, 0.0), 2: tuple(length * d)})
     text += element(1, 1, 2, vecxz=vecxz, subdivide=4) + support(1) + load(2, force, moment)
     if shape != "rectangle":
         text = round_section(text, shape)
