@@ -95,17 +95,17 @@ def _fibre_table(scene: Scene, mesh: Mesh) -> FibreTable:
 
 @dataclass(frozen=True)
 class ElementStresses:
-    """The extreme-fibre stress of each element in one state (or one mode).
+    """The extreme-fibre stress of each element in one state, or ``(k, E)`` for k states.
 
     Attributes
     ----------
     sigma
-        ``(E,)`` the normal stress of largest magnitude over both ends and the extreme fibres
-        (Pa, tension positive); NaN where the section has no shape.
+        ``(..., E)`` the normal stress of largest magnitude over both ends and the extreme
+        fibres (Pa, tension positive); NaN where the section has no shape.
     end
-        ``(E,)`` 1 or 2: the end where it occurs (0 where there is no stress).
+        ``(..., E)`` 1 or 2: the end where it occurs (0 where there is no stress).
     y, z
-        ``(E,)`` local fibre coordinates (m) where it occurs.
+        ``(..., E)`` local fibre coordinates (m) where it occurs.
     """
 
     sigma: FloatArray
