@@ -738,3 +738,50 @@ def test_fixed_base_portal_approaches_kleinlogel_linearly_as_the_members_become_
         assert np.all(np.isnan(st.stresses.sigma))  # a generic section has no fibre stress
     assert errors[0.1][0] / errors[10.0][0] == pytest.approx(100.0, rel=1e-2)
     assert errors[0.1][1] / errors[10.0][1] == pytest.approx(100.0, rel=1e-2)
+
+
+def test_tracker_on_the_observe_hook_of_the_ked_stepper():
+    """The intended wiring: a PeakTracker fed from direct_varying's observe hook with the
+    state that system_at solved for the step. Its peaks equal the peaks recomputed afterwards
+    from the stored full history with freshly solved states at the same times (so the hook
+    sees each step's own state, not the previous one); the crank angles are the drive's."""
+    import scipy.sparse as sp
+
+    from modalink.assembly.parametric import parametric_model
+    from modalink.kinematics import MechanismSolver
+    from modalink.solvers.time import initial_acceleration
+    from modalink.solvers.time.varying import StepMatrices, direct_varying
+
+    scene = modalink.load_scene(REPO / "examples" / "paper_linkage.toml")
+    model = parametric_model(scene)
+    rec = StressRecovery.for_mechanism(model)
+    kin = MechanismSolver(scene)
+    previous = [kin.at_time(0.0)]
+
+    def system_at(t):
+        state = kin.at_time(t, previous[-1])
+        previous[-1] = state
+        pm = model.at(state, t)
+        return StepMatrices(K=pm.K, M=pm.M, C=None, R=pm.R)
+
+    m0 = system_at(0.0)
+    u0 = np.asarray(sp.linalg.spsolve(sp.csc_matrix(m0.K), m0.R))
+    v0 = np.zeros(model.n)
+    a0 = initial_acceleration(LinearSystem(K=m0.K, M=m0.M, C=None, load=lambda t: m0.R), u0, v0)
+    track = rec.tracker()
+    dt, steps = 5e-4, 12
+    hist = direct_varying(
+        system_at, u0, v0, a0, dt, steps, sp.identity(model.n, format="csr"), 0.25, 0.5,
+        r0=m0.R, observe=lambda step, t, u, v, a: track.observe(step, t, u, previous[-1]),
+    )  # fmt: skip
+    hooked = track.peaks()
+    states = [kin.at_time(0.0)]
+    for k in range(1, steps + 1):
+        states.append(kin.at_time(k * dt, states[-1]))
+    again = rec.peak_over((k, k * dt, hist.u[k], states[k]) for k in range(steps + 1))
+    # the same states and displacements: the same arithmetic (identical up to BLAS order)
+    np.testing.assert_allclose(hooked.sigma, again.sigma, rtol=1e-12, atol=0.0)
+    np.testing.assert_array_equal(hooked.step, again.step)
+    drive = scene.mechanism.drive
+    expected = drive.theta0 + drive.omega * hooked.time + 0.5 * drive.epsilon * hooked.time**2
+    np.testing.assert_allclose(hooked.theta, expected, rtol=0.0, atol=1e-12)
