@@ -72,6 +72,7 @@ __all__ = [
     "ParametricMatrices",
     "ParametricModel",
     "Pattern",
+    "TransformationRows",
     "parametric_model",
 ]
 
@@ -208,6 +209,39 @@ class ParametricDerivatives:
     def M(self) -> sp.csr_matrix:
         """dM/dθ as a CSR matrix ``(n, n)``."""
         return self.pattern.csr(self.m_data)
+
+
+@dataclass(frozen=True, eq=False)
+class TransformationRows:
+    """Chosen rows of ``T(θ)``, from :meth:`ParametricModel.transformation_rows`.
+
+    Attributes
+    ----------
+    rows
+        The raw DOFs, in the caller's order.
+    entry_rows, entry_cols
+        Each structural entry's position in ``rows`` and its free DOF (column of ``T``);
+        the union over all positions, one entry per pair.
+    moving
+        Whether the entry changes with the configuration.
+    """
+
+    rows: IntArray
+    entry_rows: IntArray
+    entry_cols: IntArray
+    moving: NDArray[np.bool_]
+    _model: ParametricModel
+    _t0: FloatArray
+    _lin: FloatArray | None
+
+    def at(self, state: KinematicState) -> FloatArray:
+        """The entries at the position of ``state`` (in ``entry_rows``/``entry_cols`` order)."""
+        if self._lin is None:
+            return self._t0
+        model = self._model
+        s = model._t_scalars(state, model._rotations(state))
+        out: FloatArray = self._t0 + self._lin @ s
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -387,6 +421,48 @@ class ParametricModel:
         out: FloatArray = np.asarray(t_mat @ u)
         return out
 
+    def transformation_rows(self, rows: NDArray[Any]) -> TransformationRows:
+        """Some rows of ``T(θ)``, evaluated at any position at the cost of their own entries.
+
+        For a reduced model that needs ``T`` at a few raw DOFs only (the joints of a
+        component mode synthesis): the entries of these rows are affine in the same scalars
+        as ``T`` itself (hinge axes, rigid-link offsets), so a position costs one small
+        product, whatever the model's size.
+
+        Parameters
+        ----------
+        rows
+            Raw DOF indices (as :meth:`raw_displacements` numbers them).
+
+        Returns
+        -------
+        TransformationRows
+
+        Raises
+        ------
+        InputError
+            For the per-position fallback model (it has no parametrised ``T``).
+        """
+        if not self.exact:
+            raise InputError(f"{self.scene.file}: the model is not parametrised: {self.reason}")
+        d = self._data
+        rows = np.asarray(rows, dtype=np.int64)
+        local = np.full(d["n_raw"], -1, dtype=np.int64)
+        local[rows] = np.arange(rows.size)
+        sel = np.flatnonzero(local[d["t_rows"]] >= 0)
+        t_lin = d["t_lin"]
+        lin = None if t_lin is None else np.array(t_lin[sel])
+        moving = np.zeros(sel.size, dtype=bool) if lin is None else np.any(lin != 0.0, axis=1)
+        return TransformationRows(
+            rows=rows,
+            entry_rows=local[d["t_rows"][sel]],
+            entry_cols=d["t_cols"][sel],
+            moving=moving,
+            _model=self,
+            _t0=np.array(d["t0"][sel]),
+            _lin=lin,
+        )
+
     def element_matrices(
         self, state: KinematicState
     ) -> tuple[FloatArray, FloatArray, NDArray[Any]]:
@@ -457,12 +533,16 @@ class ParametricModel:
         if d["t_lin"] is None:
             constant: FloatArray = d["t0"]
             return constant
+        out: FloatArray = d["t0"] + d["t_lin"] @ self._t_scalars(state, rot)
+        return out
+
+    def _t_scalars(self, state: KinematicState, rot: FloatArray) -> FloatArray:
+        """The scalars ``s`` of ``T(s)``: the turned hinge axes, then the rigid-link offsets."""
+        d = self._data
         axes = np.einsum("hij,hj->hi", rot[d["hinge_frame"]], d["hinge_axis0"])
         x = state.positions
         offsets = x[d["link_slave"]] - x[d["link_master"]]
-        s = np.concatenate([axes.ravel(), offsets.ravel()])
-        out: FloatArray = d["t0"] + d["t_lin"] @ s
-        return out
+        return np.concatenate([axes.ravel(), offsets.ravel()])
 
     def _load(
         self, state: KinematicState, t: float, m_vals: FloatArray, t_data: FloatArray
