@@ -34,7 +34,7 @@ from modalink import solve_modes
 from modalink.analyses.transient import damping_model
 from modalink.assembly import load_scene, parse_scene
 from modalink.assembly.parametric import ParametricModel, parametric_model
-from modalink.exceptions import InputError
+from modalink.exceptions import InputError, LimitError
 from modalink.kinematics import KinematicState, MechanismSolver, kinematics
 from modalink.reduction import ReducedModel
 from modalink.reduction.craig_bampton import CraigBamptonModel, craig_bampton_model
@@ -429,3 +429,13 @@ def test_refuses_the_fallback_model() -> None:
     fallback = dataclasses.replace(model, exact=False, reason="a prismatic guide turns")
     with pytest.raises(InputError, match="needs the parametrised model.*a prismatic guide turns"):
         craig_bampton_model(scene, ReducedOptions(method="craig-bampton"), fallback)
+
+
+def test_refuses_a_model_too_large_for_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every interior mode of the paper scene: r = 145, six dense r x r arrays ~1 MiB."""
+    monkeypatch.setenv("MODALINK_MAX_MEMORY_GB", "0.0005")  # 0.5 MiB
+    scene, model = _setup("paper")
+    options = ReducedOptions(method="craig-bampton", interior_modes="all")
+    with pytest.raises(LimitError, match="interior_modes.*size 145.*MODALINK_MAX_MEMORY_GB"):
+        craig_bampton_model(scene, options, model)
+    craig_bampton_model(scene, ReducedOptions(method="craig-bampton", interior_modes=2), model)

@@ -60,6 +60,7 @@ from modalink.assembly.parametric import ParametricModel, TransformationRows
 from modalink.exceptions import InputError
 from modalink.kinematics import KinematicState, kinematics
 from modalink.kinematics.rotations import skew
+from modalink.limits import check_limit
 from modalink.scene.types import ReducedOptions, Scene, TimeFunction
 from modalink.solvers.time.varying import StepMatrices
 from modalink.vocabulary import FloatArray
@@ -519,6 +520,18 @@ def craig_bampton_model(
         raise InputError(f"{scene.file}: craig-bampton: a joint DOF depends on an interior one")
     t_flat = rows.entry_rows * nx + col_pos[rows.entry_cols]
 
+    # dense arrays: the r x r reduced matrices (K, M, C, the step's K̂, the transfer P) and
+    # each body's matrices and basis
+    sizes = [(3 * (gb.size + gi.size), 3 * gi.size) for _, gb, gi in body_groups]
+    r_est = nx + sum(ni if modes_opt == "all" else min(int(modes_opt), ni) for _, ni in sizes)
+    nd_max = max((nd for nd, _ in sizes), default=0)
+    check_limit(
+        "memory_bytes",
+        8.0 * (6 * r_est**2 + 4 * nd_max**2),
+        file=scene.file,
+        key="analysis.transient.reduced.interior_modes",
+        detail=f"a craig-bampton model of size {r_est} (bodies up to {nd_max} DOFs, dense)",
+    )
     origins0 = np.zeros((nb + 1, 3))
     origins0[:nb] = state0.origins
     bodies: list[_Body] = []
