@@ -439,3 +439,26 @@ def test_refuses_a_model_too_large_for_memory(monkeypatch: pytest.MonkeyPatch) -
     with pytest.raises(LimitError, match="interior_modes.*size 145.*MODALINK_MAX_MEMORY_GB"):
         craig_bampton_model(scene, options, model)
     craig_bampton_model(scene, ReducedOptions(method="craig-bampton", interior_modes=2), model)
+
+
+def test_sparse_body_reduction_equals_the_dense_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Large bodies are reduced by SuperLU and the certified subspace iteration instead of
+    dense factorizations: the same Craig–Bampton space, so the same reduced frequencies.
+
+    The fixed-interface modes agree to the eigen tolerance (1e-10 in λ), the constraint modes
+    to round-off; the reduced frequencies measured 6e-12 apart: bound 1e-9.
+    """
+    from modalink.reduction import craig_bampton as cb_module
+
+    scene, model = _setup("fourbar")
+    options = ReducedOptions(method="craig-bampton", interior_modes=4)
+    dense = craig_bampton_model(scene, options, model)
+    monkeypatch.setattr(cb_module, "_DENSE_BODY_DOFS", 0)
+    sparse = craig_bampton_model(scene, options, model)
+    for state in _states(scene, 3):
+        a, b = dense.at(state), sparse.at(state)
+        f_a, f_b = np.sqrt(_lowest(a.K, a.M)), np.sqrt(_lowest(b.K, b.M))
+        assert np.max(np.abs(f_b / f_a - 1.0)) <= 1e-9
+        V = sparse.basis(state)
+        full = model.at(state)
+        assert np.max(np.abs(b.K - V.T @ full.K @ V)) <= 2e-12 * np.max(np.abs(b.K))

@@ -52,6 +52,8 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from modalink.assembly.assemble import element_matrices
@@ -62,12 +64,18 @@ from modalink.kinematics import KinematicState, kinematics
 from modalink.kinematics.rotations import skew
 from modalink.limits import check_limit
 from modalink.scene.types import ReducedOptions, Scene, TimeFunction
+from modalink.solvers.eigen import solve_modes
 from modalink.solvers.time.varying import StepMatrices
 from modalink.vocabulary import FloatArray
 
 __all__ = ["CraigBamptonModel", "craig_bampton_model"]
 
 IntArray = NDArray[np.int64]
+
+#: bodies up to this many DOFs are reduced with dense factorizations (a dense ``eigh`` of
+#: 600 DOFs takes ~0.1 s; at 3000 it took 20 s on the paper linkage refined to 1e4 DOFs,
+#: where the sparse path takes ~1 s)
+_DENSE_BODY_DOFS = 600
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,12 +93,10 @@ class _Body:
     interior: IntArray
     z0: int
     k: int
-    kbb: FloatArray
-    mbb: FloatArray
-    kbe: FloatArray
-    mbe: FloatArray
-    kee: FloatArray
-    mee: FloatArray
+    #: the boundary blocks of ``K̂`` then ``M̂`` as rows of 3 x 3 sub-blocks ``(2 G², 9)``
+    kmbb: FloatArray
+    #: the couplings of ``K̂`` and ``M̂`` stacked ``(2, 3 G, k)``
+    kmbe: FloatArray
     lb: FloatArray
     le: FloatArray
     psi: FloatArray
@@ -109,15 +115,78 @@ class _Body:
 def _turn1(R: FloatArray, x: FloatArray) -> FloatArray:
     """``blockdiag(R, R, …) x`` for ``x`` of ``3 G`` rows (and any columns)."""
     g = x.shape[0] // 3
-    out = np.einsum("ia,gam->gim", R, x.reshape(g, 3, -1))
-    return np.asarray(out.reshape(x.shape))
+    return np.asarray((R @ x.reshape(g, 3, -1)).reshape(x.shape))
 
 
-def _turn2(R: FloatArray, x: FloatArray) -> FloatArray:
-    """``Λ x Λᵀ`` for a square ``x`` of ``3 G`` rows, ``Λ = blockdiag(R, R, …)``."""
-    g = x.shape[0] // 3
-    out = np.einsum("ia,gahb,jb->gihj", R, x.reshape(g, 3, g, 3), R)
-    return np.asarray(out.reshape(x.shape))
+def _block_index(bnd: IntArray, nr: int) -> IntArray:
+    """Flat positions in ``(2, nr, nr)`` of a body's ``kmbb`` rows (K sub-blocks, then M)."""
+    g = bnd.size // 3
+    rows = bnd.reshape(g, 3)
+    flat = (rows[:, None, :, None] * nr + rows[None, :, None, :]).reshape(-1)
+    return np.concatenate([flat, flat + nr * nr])
+
+
+def _body_modes(
+    file: str,
+    name: str,
+    loc: IntArray,
+    k_el: FloatArray,
+    m_el: FloatArray,
+    nd: int,
+    n_b: int,
+    k: int,
+) -> tuple[FloatArray, FloatArray, Any, Any]:
+    """A body's constraint modes Ψ, its ``k`` fixed-interface modes Φ and its K⁰, M⁰.
+
+    Bodies up to :data:`_DENSE_BODY_DOFS` DOFs (or with every mode kept) are solved dense
+    (Cholesky, LAPACK ``eigh``); larger ones sparse (SuperLU, the certified subspace iteration).
+    """
+    rows = np.broadcast_to(loc[:, :, None], k_el.shape).ravel()
+    cols = np.broadcast_to(loc[:, None, :], k_el.shape).ravel()
+    K0: Any = sp.csr_matrix((k_el.ravel(), (rows, cols)), shape=(nd, nd))
+    M0: Any = sp.csr_matrix((m_el.ravel(), (rows, cols)), shape=(nd, nd))
+    K0 = (0.5 * (K0 + K0.T)).tocsr()
+    M0 = (0.5 * (M0 + M0.T)).tocsr()
+    ni = nd - n_b
+    dense = nd <= _DENSE_BODY_DOFS or k == ni
+    if dense:
+        K0, M0 = K0.toarray(), M0.toarray()
+    psi = np.zeros((ni, n_b))
+    phi = np.zeros((ni, k))
+    if not ni:
+        return psi, phi, K0, M0
+    k_ii, m_ii = K0[n_b:, n_b:], M0[n_b:, n_b:]
+    k_ib = K0[n_b:, :n_b]
+    held = (
+        f"{file}: craig-bampton: the interior of body {name!r} is not held by its joints (its "
+        "stiffness with the joints fixed is singular)"
+    )
+    massless = (
+        f"{file}: craig-bampton: the interior of body {name!r} has DOFs without mass (its "
+        "fixed-interface modes need a positive-definite mass; use rotary inertia or consistent "
+        "mass)"
+    )
+    if dense:
+        try:
+            psi = -sla.cho_solve(sla.cho_factor(k_ii), k_ib)
+        except np.linalg.LinAlgError:
+            raise InputError(held) from None
+        if k:
+            try:
+                _, phi = sla.eigh(k_ii, m_ii, subset_by_index=[0, k - 1])
+            except np.linalg.LinAlgError:
+                raise InputError(massless) from None
+        return psi, phi, K0, M0
+    try:
+        lu = spla.splu(sp.csc_matrix(k_ii))
+    except RuntimeError:
+        raise InputError(held) from None
+    psi = -lu.solve(np.asarray(k_ib.toarray()))
+    if k:
+        if np.any(m_ii.diagonal() <= 0.0):
+            raise InputError(massless)
+        phi = solve_modes(k_ii, m_ii, k, solver="subspace").shapes
+    return psi, phi, K0, M0
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,6 +226,11 @@ class CraigBamptonModel:
     _names: tuple[str, ...]
     _rows: TransformationRows
     _t_flat: IntArray
+    #: where each body's boundary block and boundary load go in the raw boundary arrays
+    _bb_flat: IntArray
+    _b_flat: IntArray
+    #: the constant interior blocks of the reduced K and M (block-diagonal over the bodies)
+    _ee: FloatArray
     _n_raw_b: int
     _origins: FloatArray
     _gravity: FloatArray
@@ -225,37 +299,38 @@ class CraigBamptonModel:
         tb = self._t_boundary(state)
         coef = self._coefficients(state, rot)
         nr, nx, r = self._n_raw_b, self.boundary.size, self.size
-        k_raw = np.zeros((nr, nr))
-        m_raw = np.zeros((nr, nr))
-        f_raw = np.zeros(nr)
-        K = np.zeros((r, r))
-        M = np.zeros((r, r))
         f = np.zeros(r)
+        # R ⊗ R per body: a 3 x 3 sub-block k (row a, b) turns into R k Rᵀ (row i, j)
+        kron = np.einsum("fia,fjb->fabij", rot, rot).reshape(rot.shape[0], 9, 9)
+        blocks = []
+        loads = []
+        coupling = np.zeros((2, nr, r - nx))
         for b in self._bodies:
             R = rot[b.frame]
             c = coef[b.frame]
-            ix = np.ix_(b.bnd, b.bnd)
-            k_raw[ix] += _turn2(R, b.kbb)
-            m_raw[ix] += _turn2(R, b.mbb)
-            f_raw[b.bnd] += _turn1(R, b.lb @ c)
+            blocks.append(b.kmbb @ kron[b.frame])
+            load = _turn1(R, b.lb @ c)
             if b.k:
                 e = slice(b.z0, b.z0 + b.k)
-                tbt = tb[b.bnd].T
-                kxe = tbt @ _turn1(R, b.kbe)
-                mxe = tbt @ _turn1(R, b.mbe)
-                K[:nx, e] = kxe
-                K[e, :nx] = kxe.T
-                M[:nx, e] = mxe
-                M[e, :nx] = mxe.T
-                K[e, e] = b.kee
-                M[e, e] = b.mee
+                g = b.bnd.size // 3
+                turned = (R @ b.kmbe.reshape(2, g, 3, b.k)).reshape(b.kmbe.shape)
+                coupling[:, b.bnd, b.z0 - nx : b.z0 - nx + b.k] = turned
                 f[e] = b.le @ c
             for rows, force, moment, fn in b.loads:
                 # V rows of an interior node: Λ (Ψ x̃ + Φ η); its load in the body frame
                 fb = float(fn(t)) * np.concatenate([R.T @ force, R.T @ moment])
-                f_raw[b.bnd] += _turn1(R, b.psi[rows].T @ fb)
+                load = load + _turn1(R, b.psi[rows].T @ fb)
                 if b.k:
                     f[b.z0 : b.z0 + b.k] += b.phi[rows].T @ fb
+            loads.append(load)
+        raw = np.bincount(
+            self._bb_flat,
+            np.concatenate([x.ravel() for x in blocks]),
+            minlength=2 * nr * nr,
+        ).reshape(2, nr, nr)
+        f_raw = np.asarray(
+            np.bincount(self._b_flat, np.concatenate(loads), minlength=nr), dtype=np.float64
+        )
         if self._pm is not None:
             pos, diag, ends, frac, frame = self._pm
             acc = np.asarray(state.accelerations)
@@ -263,16 +338,21 @@ class CraigBamptonModel:
             alpha = np.zeros((self._n_bodies + 1, 3))
             alpha[: self._n_bodies] = state.angular_accelerations
             field = np.concatenate([self._gravity[None, :] - a_node, -alpha[frame]], axis=1)
-            np.add.at(m_raw, (pos.ravel(), pos.ravel()), diag.ravel())
+            np.add.at(raw[1], (pos.ravel(), pos.ravel()), diag.ravel())
             np.add.at(f_raw, pos.ravel(), (diag * field).ravel())
         for pos, force, moment, fn in self._b_loads:
             s = float(fn(t))
             f_raw[pos[:3]] += s * force
             f_raw[pos[3:]] += s * moment
-        kxx = tb.T @ k_raw @ tb
-        mxx = tb.T @ m_raw @ tb
-        K[:nx, :nx] = 0.5 * (kxx + kxx.T)
-        M[:nx, :nx] = 0.5 * (mxx + mxx.T)
+        xx = tb.T @ raw @ tb
+        xe = tb.T @ coupling
+        K = np.empty((r, r))
+        M = np.empty((r, r))
+        for j, A in enumerate((K, M)):
+            A[:nx, :nx] = 0.5 * (xx[j] + xx[j].T)
+            A[:nx, nx:] = xe[j]
+            A[nx:, :nx] = xe[j].T
+            A[nx:, nx:] = self._ee[j]
         f[:nx] += tb.T @ f_raw
         C = None
         if self._rayleigh is not None:
@@ -524,7 +604,9 @@ def craig_bampton_model(
     # each body's matrices and basis
     sizes = [(3 * (gb.size + gi.size), 3 * gi.size) for _, gb, gi in body_groups]
     r_est = nx + sum(ni if modes_opt == "all" else min(int(modes_opt), ni) for _, ni in sizes)
-    nd_max = max((nd for nd, _ in sizes), default=0)
+    nd_max = max(
+        (nd for nd, ni in sizes if nd <= _DENSE_BODY_DOFS or modes_opt == "all"), default=0
+    )
     check_limit(
         "memory_bytes",
         8.0 * (6 * r_est**2 + 4 * nd_max**2),
@@ -536,6 +618,8 @@ def craig_bampton_model(
     origins0[:nb] = state0.origins
     bodies: list[_Body] = []
     modes_used: dict[str, tuple[int, int]] = {}
+    kee: list[FloatArray] = []
+    mee: list[FloatArray] = []
     z0 = nx
     for b, gb, gi in body_groups:
         name = names[b] if b < nb else "ground"
@@ -546,41 +630,14 @@ def craig_bampton_model(
         local[d_all] = np.arange(nd)
         els = np.flatnonzero(elem_body == b)
         loc = local[edofs[els]]
-        K0 = np.zeros((nd, nd))
-        M0 = np.zeros((nd, nd))
-        idx = (loc[:, :, None], loc[:, None, :])
-        np.add.at(K0, idx, k_el[els])
-        np.add.at(M0, idx, m_el[els])
-        K0 = 0.5 * (K0 + K0.T)
-        M0 = 0.5 * (M0 + M0.T)
         k = ni if modes_opt == "all" else min(int(modes_opt), ni)
-        psi = np.zeros((ni, n_b))
-        phi = np.zeros((ni, k))
-        if ni:
-            k_ii, m_ii = K0[n_b:, n_b:], M0[n_b:, n_b:]
-            try:
-                factor = sla.cho_factor(k_ii)
-            except np.linalg.LinAlgError:
-                raise InputError(
-                    f"{scene.file}: craig-bampton: the interior of body {name!r} is not held by "
-                    "its joints (its stiffness with the joints fixed is singular)"
-                ) from None
-            psi = -sla.cho_solve(factor, K0[n_b:, :n_b])
-            if k:
-                try:
-                    _, phi = sla.eigh(k_ii, m_ii, subset_by_index=[0, k - 1])
-                except np.linalg.LinAlgError:
-                    raise InputError(
-                        f"{scene.file}: craig-bampton: the interior of body {name!r} has DOFs "
-                        "without mass (its fixed-interface modes need a positive-definite mass; "
-                        "use rotary inertia or consistent mass)"
-                    ) from None
+        psi, phi, K0, M0 = _body_modes(scene.file, name, loc, k_el[els], m_el[els], nd, n_b, k)
         V = np.zeros((nd, n_b + k))
         V[:n_b, :n_b] = np.eye(n_b)
         V[n_b:, :n_b] = psi
         V[n_b:, n_b:] = phi
-        kh = V.T @ K0 @ V
-        mh = V.T @ M0 @ V
+        kh = V.T @ (K0 @ V)
+        mh = V.T @ (M0 @ V)
         kh = 0.5 * (kh + kh.T)
         mh = 0.5 * (mh + mh.T)
         # the 15 unit fields: translations (3), translations times X − X_o (9), rotations (3)
@@ -595,8 +652,8 @@ def craig_bampton_model(
             else:
                 F[r3, 12:] = np.eye(3)
         lh = V.T @ (M0 @ F)
-        q = phi.T @ M0[n_b:, n_b:]
-        g_i = gi.size
+        q = np.asarray((M0[n_b:, n_b:] @ phi).T)
+        g_i, g_b = gi.size, gb.size
         q3 = q.reshape(k, g_i, 3)
         pa = np.einsum("kgp,gqm->pqkm", q3, psi.reshape(g_i, 3, n_b)).reshape(9, k, n_b)
         pb = np.einsum("kgp,gqm->pqkm", q3, phi.reshape(g_i, 3, k)).reshape(9, k, k)
@@ -614,12 +671,11 @@ def craig_bampton_model(
                 interior=col_of[dofs(gi)],
                 z0=z0,
                 k=k,
-                kbb=kh[:n_b, :n_b],
-                mbb=mh[:n_b, :n_b],
-                kbe=kh[:n_b, n_b:],
-                mbe=mh[:n_b, n_b:],
-                kee=kh[n_b:, n_b:],
-                mee=mh[n_b:, n_b:],
+                kmbb=np.stack([kh[:n_b, :n_b], mh[:n_b, :n_b]])
+                .reshape(2, g_b, 3, g_b, 3)
+                .transpose(0, 1, 3, 2, 4)
+                .reshape(2 * g_b * g_b, 9),
+                kmbe=np.stack([kh[:n_b, n_b:], mh[:n_b, n_b:]]),
                 lb=lh[:n_b],
                 le=lh[n_b:],
                 psi=psi,
@@ -632,6 +688,8 @@ def craig_bampton_model(
             )
         )
         modes_used[name] = (k, ni)
+        kee.append(kh[n_b:, n_b:])
+        mee.append(mh[n_b:, n_b:])
         z0 += k
 
     b_loads: list[tuple[IntArray, FloatArray, FloatArray, TimeFunction]] = []
@@ -654,6 +712,9 @@ def craig_bampton_model(
         _names=names,
         _rows=rows,
         _t_flat=t_flat,
+        _bb_flat=np.concatenate([_block_index(b.bnd, braw.size) for b in bodies]),
+        _b_flat=np.concatenate([b.bnd for b in bodies]),
+        _ee=np.stack([sla.block_diag(*kee), sla.block_diag(*mee)]).reshape(2, z0 - nx, z0 - nx),
         _n_raw_b=braw.size,
         _origins=origins0,
         _gravity=np.asarray(scene.model.gravity, dtype=float),
