@@ -11,11 +11,13 @@ the constraints leave untouched (a unit row of ``T`` whose free DOF no other row
 other DOF of the body is a *boundary* DOF: the joint nodes (shared with another body, hinged
 element ends), the supports and the locked drive's clamp, the guides, the rigid links.
 
-**Offline, per body** (``K⁰``, ``M⁰`` its element matrices at θ0, point masses included):
-the constraint modes ``Ψ = −K_ii⁻¹ K_ib`` and the ``k`` lowest fixed-interface modes ``Φ`` of
-``(K_ii, M_ii)`` (M-orthonormal) give ``ũ = V_b [x̃; η]`` with ``V_b = [[I, 0], [Ψ, Φ]]``, and
-the body's reduced ``K̂ = V_bᵀ K⁰ V_b``, ``M̂ = V_bᵀ M⁰ V_b`` and load pieces
-``L̂ = V_bᵀ M⁰ F`` (``F``: the 15 unit fields below).
+**Offline, per body** (``K⁰``, ``M⁰`` its element matrices at θ0): the constraint modes
+``Ψ = −K_ii⁻¹ K_ib`` and the ``k`` lowest fixed-interface modes ``Φ`` of ``(K_ii, M_ii)``
+(M-orthonormal) give ``ũ = V_b [x̃; η]`` with ``V_b = [[I, 0], [Ψ, Φ]]``, and the body's reduced
+``K̂ = V_bᵀ K⁰ V_b``, ``M̂ = V_bᵀ M⁰ V_b`` and load pieces ``L̂ = V_bᵀ M⁰ F`` (``F``: the 15
+unit fields below); dense up to :data:`_DENSE_BODY_DOFS` DOFs, sparse above. A point mass (its
+rotary inertia is given in global axes, so it does not turn with a body) makes its node a
+boundary node and enters the boundary as in the full model.
 
 **Coordinates.** ``z = [x; η_1; …; η_B]``: ``x`` the free DOFs of the full model that are not
 interior (the boundary in global axes, exactly the direct path's DOFs there), ``η_b`` each body's
