@@ -414,8 +414,8 @@ class CraigBamptonModel:
             e = slice(b.z0, b.z0 + b.k)
             x_old = _turn1(Ro.T, tb_o[b.bnd])
             x_new = _turn1(Rn.T, tb_n[b.bnd])
-            P[e, :nx] = np.tensordot(dR, b.pa, axes=1) @ x_old - b.qpsi @ x_new
-            P[e, e] = np.tensordot(dR, b.pb, axes=1)
+            P[e, :nx] = (dR @ b.pa.reshape(9, -1)).reshape(b.k, -1) @ x_old - b.qpsi @ x_new
+            P[e, e] = (dR @ b.pb.reshape(9, -1)).reshape(b.k, b.k)
         return P
 
     def coordinates(self, state: KinematicState, u: FloatArray) -> FloatArray:
