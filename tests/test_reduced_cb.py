@@ -356,6 +356,8 @@ def _reduced(name: str, interior: int | str, dt: float, n_steps: int) -> np.ndar
 
 #: one revolution of the paper scene at its own step (3 degrees)
 PAPER_RUN = (0.0005235, 120)
+#: one revolution of the four-bar (10 rad/s) in 3 degree steps
+FOURBAR_RUN = (2.0 * np.pi / 10.0 / 120, 120)
 
 
 @cache
@@ -381,22 +383,30 @@ def test_all_interior_modes_transient_equals_the_direct_path_loaded() -> None:
 
     Measured 2.4e-13 of the peak (a smaller, better conditioned model); bound 1e-9 as above.
     """
-    run = (0.005235987755982988, 60)
+    run = (FOURBAR_RUN[0], 60)
     ref = _direct("fourbar-loaded", *run)
     got = _reduced("fourbar-loaded", "all", *run)
     assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
-def test_transient_error_falls_with_the_interior_modes() -> None:
-    """Paper scene, one revolution: the reduction error against the direct run at the same
-    Δt falls with k = 2, 4, 8, 16 (measured 9.7e-3, 6.2e-3, 1.7e-3, 4.8e-4 of the peak)."""
-    ref = _paper_direct()
+@pytest.mark.parametrize(
+    ("name", "usable"),
+    [
+        # measured 9.7e-3, 6.2e-3, 1.7e-3, 4.8e-4 of the peak; k = 16 within 4x of that
+        ("paper", 2e-3),
+        # measured 6.8e-2, 2.1e-2, 7.1e-3, 4.2e-3; k = 16 within 4x of that
+        ("fourbar", 2e-2),
+    ],
+)
+def test_transient_error_falls_with_the_interior_modes(name: str, usable: float) -> None:
+    """One revolution: the reduction error against the direct run at the same Δt falls with
+    k = 2, 4, 8, 16 (every DOF, every step, relative to the peak)."""
+    ref = _paper_direct() if name == "paper" else _direct(name, *FOURBAR_RUN)
+    run = PAPER_RUN if name == "paper" else FOURBAR_RUN
     peak = np.max(np.abs(ref))
-    errors = [
-        float(np.max(np.abs(_reduced("paper", k, *PAPER_RUN) - ref)) / peak) for k in (2, 4, 8, 16)
-    ]
+    errors = [float(np.max(np.abs(_reduced(name, k, *run) - ref)) / peak) for k in (2, 4, 8, 16)]
     assert all(b < a for a, b in zip(errors, errors[1:], strict=False)), errors
-    assert errors[-1] < 2e-3, errors  # 4x the measured: the k = 16 model is usable
+    assert errors[-1] < usable, errors
 
 
 # ----------------------------------------------------------------------------- refusals
