@@ -103,11 +103,39 @@ time = { harmonic = { frequency_hz = 3.0, phase_deg = 10.0 } }
     return dataclasses.replace(scene, damping=Damping(kind="rayleigh", alpha=3.0, beta=2e-5))
 
 
+def _fourbar_links() -> Scene:
+    """The four-bar with joint B on two coincident nodes (a rigid link plus a hinge) and a
+    coupler node that follows the coupler point by a rigid link whose offset turns with it
+    (as ``tests/test_parametric.py`` builds it): T entries that move at the boundary."""
+    text = (KIN / "fourbar.toml").read_text()
+    node4 = "[0.33799283376819533, 0.0, -0.29352190946486656]"
+    node7 = "7 = [0.3689964168840977, 0.0, -0.14676095473243328]\n"
+    edits = (
+        (node7, f"{node7}8 = {node4}\n9 = [0.16, 0.01, -0.26]\n"),
+        ("id = 7\nnodes = [7, 4]", "id = 7\nnodes = [7, 8]"),
+        (
+            'bodies = ["coupler", "rocker"]\nnode = 4',
+            'bodies = ["coupler", "rocker"]\nnodes = [4, 8]',
+        ),
+        ("coupler = [3, 4, 5]", "coupler = [3, 4, 5, 8]"),
+        (
+            "[mechanism.bodies]",
+            '[[elements]]\nid = 8\nnodes = [9, 4]\nsection = "bar"\nmaterial = "steel"\n\n'
+            "[[rigid_links]]\nmaster = 6\nslave = 9\n\n[mechanism.bodies]",
+        ),
+    )
+    for old, new in edits:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    return parse_scene(text, "fourbar_links.toml")
+
+
 SCENES: dict[str, Callable[[], Scene]] = {
     "paper": lambda: load_scene(PAPER),
     "fourbar": _fourbar_refined,
     "fourbar-loaded": _fourbar_loaded,
     "slider-crank": lambda: load_scene(KIN / "slider_crank.toml"),
+    "fourbar-links": _fourbar_links,
 }
 
 
@@ -167,7 +195,8 @@ def test_reduced_matrices_are_the_projection_of_the_full_model(name: str) -> Non
 
     Same sums in another order: measured 1.8e-14 of the largest entry (K), 8e-16 (M, R);
     bound 2e-12 (100x). The boundary and interior blocks, the turned couplings, the
-    affine KED field, the point masses and both kinds of nodal load all enter.
+    affine KED field, the point masses, both kinds of nodal load and moving T entries at the
+    boundary (turning rigid-link offsets) all enter.
     """
     scene, model = _setup(name)
     cb = _cb(name, 3)
@@ -201,7 +230,7 @@ def test_boundary_coordinates_are_the_full_models_dofs() -> None:
     np.testing.assert_allclose(got, V[rows], rtol=0.0, atol=1e-12 * np.max(np.abs(V)))
 
 
-@pytest.mark.parametrize("name", ["paper", "fourbar-loaded"])
+@pytest.mark.parametrize("name", ["paper", "fourbar-loaded", "fourbar-links"])
 def test_transfer_carries_the_full_state(name: str) -> None:
     """With every interior mode ``V(new) P = V(old)`` (the direct path carries U unchanged).
 
