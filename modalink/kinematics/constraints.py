@@ -35,6 +35,7 @@ about ``e``, right-handed, equals ``θ − θ0``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,67 +135,110 @@ class ConstraintStructure:
     pv_rows: IntArray
 
     def __post_init__(self) -> None:
-        # Flat indices into the (m, 6 (n_bodies + 1)) Jacobian, ground columns last; every
-        # (row, column) pair occurs once, so the Jacobian is filled by one assignment.
-        ncol = 6 * (self.n_bodies + 1)
-        m = self.n_rows
+        # Every body-fixed vector of every primitive is stacked (``_locals``, the body of
+        # each in ``_owners``), so that turning them all, adding the bodies' reference points
+        # to the material points and crossing them with the bodies' ω are one numpy call
+        # each; a last zero vector (owned by ground) stands for "no second point". Every
+        # equation but PP is then one generic dot row ``scale (x1 − x2) · x3`` (VV: x1 =
+        # R_a c_a, x2 = 0, x3 = R_b c_b; PV: x1, x2 the two material points, x3 the plane's
+        # normal; the driver's S and C are two VV-like rows), so the residuals, the Jacobian
+        # and γ are a fixed sequence of gathers and row-wise products over the index arrays
+        # built here: the same number of numpy calls for any mechanism.
+        nb = self.n_bodies
+        ground = nb
+        parts = (
+            (self.pp_a, self.pp_ra, True),
+            (self.pp_b, self.pp_rb, True),
+            (self.vv_a, self.vv_ca, False),
+            (self.vv_b, self.vv_cb, False),
+            (self.pv_a, self.pv_ra, True),
+            (self.pv_b, self.pv_rb, True),
+            (self.pv_a, self.pv_c, False),
+        )
+        bounds = np.cumsum([0] + [len(owner) for owner, _, _ in parts])
+        zero = int(bounds[-1])  # index of the zero vector
+        owners = np.concatenate([o for o, _, _ in parts] + [np.array([ground])]).astype(np.intp)
+        points = np.concatenate([np.full(len(o), pt) for o, _, pt in parts] + [np.array([False])])
+        loc = np.concatenate([v.reshape(-1, 3) for _, v, _ in parts] + [np.zeros((1, 3))])
+        pp_sa, pp_sb, vv_va, vv_vb, pv_sa, pv_sb, pv_v = (
+            np.arange(a, b, dtype=np.intp) for a, b in zip(bounds[:-1], bounds[1:], strict=True)
+        )
+        nvv = self.vv_rows.shape[0]
+        kpv = self.pv_rows.shape[0]
+        L = self.length
+        m, n = self.n_rows, self.n_coordinates
+        # dot rows, in this order: the VV rows, the driver's S and C, the PV rows
+        d1 = np.concatenate([vv_va, pv_sb])
+        d2 = np.concatenate([np.full(nvv + 2, zero, dtype=np.intp), pv_sa])
+        d3 = np.concatenate([vv_vb, pv_v])
+        dscale = np.concatenate([np.ones(nvv + 2), np.full(kpv, 1.0 / L)])
+        drow = np.concatenate(
+            [self.vv_rows, np.full(2, self.driver_row, dtype=np.intp), self.pv_rows]
+        ).astype(np.intp)
+
+        # The Jacobian is summed by one bincount over flat indices of (m, n); an entry in a
+        # ground column goes to the extra slot m n, which is dropped.
+        trash = m * n
         k3 = np.arange(3)
 
-        def block(rows: IntArray, cols0: IntArray) -> IntArray:
-            """Indices of the (k, 3, 3) blocks rows × (cols0 + 0..2)."""
-            out: IntArray = rows[:, :, None] * ncol + (cols0[:, None] + k3)[:, None, :]
+        def flat(rows: IntArray, bodies: IntArray, offset: int) -> IntArray:
+            """Flat indices of (row, 6 body + offset + j), j = 0..2, shape (k, 3)."""
+            out: IntArray = rows[:, None] * n + (6 * bodies + offset)[:, None] + k3
+            out[bodies == ground] = trash
             return out
 
-        def strip(rows: IntArray, cols0: IntArray) -> IntArray:
-            """Indices of the (k, 3) strips row × (cols0 + 0..2)."""
-            out: IntArray = rows[:, None] * ncol + cols0[:, None] + k3
+        ppr = self.pp_rows.reshape(-1, 3)
+        kpp = ppr.shape[0]
+        rows9 = np.repeat(ppr.reshape(-1), 3)  # the row of each entry of a 3x3 block
+        cols3 = np.tile(k3, 3 * kpp)  # its column within the block
+
+        def block(bodies: IntArray, offset: int, diagonal: bool) -> IntArray:
+            """Flat indices of each PP row triple's 3x3 block (or its diagonal)."""
+            body9 = np.repeat(bodies, 9)
+            out: IntArray = rows9 * n + 6 * body9 + offset + cols3
+            out[body9 == ground] = trash
+            if diagonal:
+                out = out.reshape(kpp, 3, 3)[:, k3, k3].reshape(-1)
             return out
 
-        template = np.zeros((m, ncol))
-        flat = template.reshape(-1)
-        flat[block(self.pp_rows, 6 * self.pp_a)] = np.eye(3)
-        flat[block(self.pp_rows, 6 * self.pp_b)] = -np.eye(3)
-        nvv = self.vv_rows.shape[0]
-        drv_rows = np.full(2, self.driver_row, dtype=np.intp)
+        # PP: ∂/∂(δp/L) = ±I (constant), ∂/∂δφ = ∓[s]× / L with s each body's turned offset.
+        # Dot rows: the PV points' translations ±x3, and the rotations of the owners of x1, x2
+        # and x3: δφ · (v1 × x3), −δφ · (v2 × x3), δφ · (v3 × (x1 − x2)).
         index = np.concatenate(
             [
-                block(self.pp_rows, 6 * self.pp_a + 3).ravel(),
-                block(self.pp_rows, 6 * self.pp_b + 3).ravel(),
-                strip(self.vv_rows, 6 * self.vv_a[:nvv] + 3).ravel(),
-                strip(self.vv_rows, 6 * self.vv_b[:nvv] + 3).ravel(),
-                strip(self.pv_rows, 6 * self.pv_b).ravel(),
-                strip(self.pv_rows, 6 * self.pv_a).ravel(),
-                strip(self.pv_rows, 6 * self.pv_b + 3).ravel(),
-                strip(self.pv_rows, 6 * self.pv_a + 3).ravel(),
-                strip(drv_rows[:1], 6 * self.vv_a[nvv:][:1] + 3).ravel(),
-                strip(drv_rows[:1], 6 * self.vv_b[nvv:][:1] + 3).ravel(),
+                block(self.pp_a, 0, True),
+                block(self.pp_b, 0, True),
+                block(self.pp_a, 3, False),
+                block(self.pp_b, 3, False),
+                flat(self.pv_rows, self.pv_b, 0).ravel(),
+                flat(self.pv_rows, self.pv_a, 0).ravel(),
+                flat(drow, owners[d1], 3).ravel(),
+                flat(drow, owners[d2], 3).ravel(),
+                flat(drow, owners[d3], 3).ravel(),
             ]
-        )
-        assert np.unique(index).size == index.size
-        assert not np.any(flat[index])
-        object.__setattr__(self, "_template", read_only(template))
-        object.__setattr__(self, "_index", read_only(index))
-        # Every body-fixed vector of every primitive, stacked, so that turning them (and
-        # crossing them with the bodies' ω) is one operation: see _Geometry.
-        parts = (
-            (self.pp_a, self.pp_ra),
-            (self.pp_b, self.pp_rb),
-            (self.vv_a, self.vv_ca),
-            (self.vv_b, self.vv_cb),
-            (self.pv_a, self.pv_ra),
-            (self.pv_b, self.pv_rb),
-            (self.pv_a, self.pv_c),
-        )
-        bounds = np.cumsum([0] + [len(owner) for owner, _ in parts])
-        object.__setattr__(
-            self, "_owners", read_only(np.concatenate([o for o, _ in parts]).astype(np.intp))
-        )
-        object.__setattr__(self, "_locals", read_only(np.concatenate([v for _, v in parts])))
-        object.__setattr__(
-            self,
-            "_slices",
-            tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)),
-        )
+        ).astype(np.intp)
+        internal = {
+            "_owners": owners,
+            "_pos_owner": np.where(points, owners, ground).astype(np.intp),
+            "_locals": loc,
+            "_pp_1": pp_sa,
+            "_pp_2": pp_sb,
+            "_pp_ab": np.concatenate([pp_sa, pp_sb]),
+            "_pp_sign": np.concatenate([np.full(kpp, -1.0 / L), np.full(kpp, 1.0 / L)])[:, None]
+            * _SKEW_SIGN,
+            "_pp_rows_flat": ppr.reshape(-1),
+            "_d1": d1,
+            "_d2": d2,
+            "_d3": d3,
+            "_d123": np.concatenate([d1, d2, d3]),
+            "_dscale": dscale,
+            "_jindex": index,
+            "_const_values": np.concatenate([np.ones(3 * kpp), -np.ones(3 * kpp)]),
+        }
+        for name, value in internal.items():
+            object.__setattr__(self, name, read_only(np.asarray(value)))
+        object.__setattr__(self, "_nvv", nvv)
+        object.__setattr__(self, "_kpv", kpv)
 
     @property
     def n_bodies(self) -> int:
@@ -214,11 +258,17 @@ class ConstraintStructure:
     # ------------------------------------------------------------------ evaluation
 
     def _geometry(self, p: FloatArray, R: FloatArray) -> _Geometry:
-        pe = np.concatenate([p, np.zeros((1, 3))])
-        Re = np.concatenate([R, _EYE[None]])
-        owners: IntArray = self._owners  # type: ignore[attr-defined]
-        vectors = np.einsum("kij,kj->ki", Re[owners], self._locals)  # type: ignore[attr-defined]
-        return _Geometry(pe, vectors, self._slices)  # type: ignore[attr-defined]
+        nb = self.n_bodies
+        Re = np.empty((nb + 1, 3, 3))
+        Re[:nb] = R
+        Re[nb] = _EYE
+        pe = np.zeros((nb + 1, 3))
+        pe[:nb] = p
+        s: _Slots = self  # type: ignore[assignment]
+        v = np.einsum("kij,kj->ki", Re[s._owners], s._locals)
+        x = v + pe[s._pos_owner]
+        d = x[s._d1] - x[s._d2]
+        return _Geometry(v, x, d, x[s._d3])
 
     def evaluate(
         self, p: FloatArray, R: FloatArray, theta: float, jacobian: bool = True
@@ -240,48 +290,48 @@ class ConstraintStructure:
         -------
         Evaluation
         """
-        L = self.length
+        s: _Slots = self  # type: ignore[assignment]
         m = self.n_rows
         g = self._geometry(p, R)
-        pe = g.pe
-        nvv = self.vv_rows.shape[0]
+        x = g.x
+        nvv = s._nvv
+        dots = _dot(g.d, g.x3) * s._dscale
         phi = np.empty(m)
-        phi[self.pp_rows] = ((pe[self.pp_a] + g.pp_sa) - (pe[self.pp_b] + g.pp_sb)) / L
-        dots = np.einsum("ki,ki->k", g.vv_va, g.vv_vb)
+        phi[s._pp_rows_flat] = ((x[s._pp_1] - x[s._pp_2]) * (1.0 / self.length)).ravel()
         phi[self.vv_rows] = dots[:nvv]
-        d = (pe[self.pv_b] + g.pv_sb) - (pe[self.pv_a] + g.pv_sa)
-        phi[self.pv_rows] = np.einsum("ki,ki->k", d, g.pv_v) / L
-        S, C = dots[nvv], dots[nvv + 1]
+        phi[self.pv_rows] = dots[nvv + 2 :]
+        S, C = float(dots[nvv]), float(dots[nvv + 1])
         th = theta - self.theta0
-        c, s = np.cos(th), np.sin(th)
+        c, sn = math.cos(th), math.sin(th)
         r = self.driver_row
-        phi[r] = S * c - C * s
+        phi[r] = S * c - C * sn
         phi_theta = np.zeros(m)
-        phi_theta[r] = -S * s - C * c
+        phi_theta[r] = -S * sn - C * c
         if not jacobian:
             return Evaluation(phi=phi, jacobian=None, phi_theta=phi_theta)
-        cab = cross(g.vv_va, g.vv_vb)
-        drv = c * cab[nvv] - s * cab[nvv + 1]
+        n = self.n_coordinates
+        ws = s._dscale.copy()
+        ws[nvv] = c
+        ws[nvv + 1] = -sn
+        x3 = g.x3
+        x3pv = x3[nvv + 2 :].ravel()
+        # v1 × x3, v2 × x3, v3 × (x1 − x2) of every dot row, weighted +, −, +
+        crossed = cross(g.v[s._d123], np.concatenate([x3, x3, g.d]))
+        crossed *= np.concatenate([ws, -ws, ws])[:, None]
         values = np.concatenate(
             [
-                (-_skew_rows(g.pp_sa) / L).ravel(),
-                (_skew_rows(g.pp_sb) / L).ravel(),
-                cab[:nvv].ravel(),
-                -cab[:nvv].ravel(),
-                g.pv_v.ravel(),
-                -g.pv_v.ravel(),
-                (cross(g.pv_sb, g.pv_v) / L).ravel(),
-                ((cross(g.pv_v, d) - cross(g.pv_sa, g.pv_v)) / L).ravel(),
-                drv,
-                -drv,
+                s._const_values,
+                (g.v[s._pp_ab][:, _SKEW_SOURCE] * s._pp_sign).ravel(),
+                x3pv,
+                -x3pv,
+                crossed.ravel(),
             ]
         )
-        template: FloatArray = self._template  # type: ignore[attr-defined]
-        J = template.copy()
-        J.reshape(-1)[self._index] = values  # type: ignore[attr-defined]
-        return Evaluation(
-            phi=phi, jacobian=J[:, : self.n_coordinates], phi_theta=phi_theta, geometry=g
+        summed: FloatArray = np.bincount(  # type: ignore[assignment]
+            s._jindex, weights=values, minlength=m * n + 1
         )
+        J = summed[: m * n].reshape(m, n)
+        return Evaluation(phi=phi, jacobian=J, phi_theta=phi_theta, geometry=g)
 
     def gamma(
         self,
@@ -315,84 +365,90 @@ class ConstraintStructure:
         numpy.ndarray
             Shape ``(m,)``.
         """
+        s: _Slots = self  # type: ignore[assignment]
         L = self.length
         nb = self.n_bodies
         g = self._geometry(p, R) if geometry is None else geometry
-        pe = g.pe
-        qd = np.concatenate([np.asarray(qdot, dtype=float).reshape(nb, 6), np.zeros((1, 6))])
-        vel = qd[:, :3] * L  # ṗ (m/s)
-        om = qd[:, 3:]  # ω (rad/s)
-        # ω × v and ω × (ω × v) of every body-fixed vector v, with ω of its body
-        owners: IntArray = self._owners  # type: ignore[attr-defined]
-        w = om[owners]
-        t1 = cross(w, g.vectors)
+        qd = np.zeros((nb + 1, 6))
+        qd[:nb] = np.asarray(qdot, dtype=float).reshape(nb, 6)
+        # ω × v and ω × (ω × v) of every body-fixed vector v, with ω of its body; the
+        # velocity of a material point is ṗ + ω × v, its acceleration without the q̈ terms
+        # (p̈ + α × v) is ω × (ω × v).
+        w = qd[s._owners, 3:]
+        t1 = cross(w, g.v)
         t2 = cross(w, t1)
-        T = _Geometry(pe, t1, g.slices)
-        TT = _Geometry(pe, t2, g.slices)
+        xd = t1 + qd[s._pos_owner, :3] * L
         h = np.empty(self.n_rows)
-        nvv = self.vv_rows.shape[0]
-
-        # PP: ẍ = p̈ + α × s + ω × (ω × s); the last term is the q̈-free part.
-        h[self.pp_rows] = (TT.pp_sa - TT.pp_sb) / L
-
-        # VV (and the driver's S, C): (v_a · v_b)'' without its α terms.
-        vv_h = _dot(TT.vv_va, g.vv_vb) + 2.0 * _dot(T.vv_va, T.vv_vb) + _dot(g.vv_va, TT.vv_vb)
-        vv_dot = _dot(T.vv_va, g.vv_vb) + _dot(g.vv_va, T.vv_vb)
-        h[self.vv_rows] = vv_h[:nvv]
-
-        # PV: (d · v)'' = d̈ · v + 2 ḋ · v̇ + d · v̈ without the q̈ terms.
-        a, b = self.pv_a, self.pv_b
-        d = (pe[b] + g.pv_sb) - (pe[a] + g.pv_sa)
-        d_dot = (vel[b] + T.pv_sb) - (vel[a] + T.pv_sa)
-        d_dd = TT.pv_sb - TT.pv_sa
-        h[self.pv_rows] = (_dot(d_dd, g.pv_v) + 2.0 * _dot(d_dot, T.pv_v) + _dot(d, TT.pv_v)) / L
-
-        # driver: f = S c − C s with c = cos θ', s = sin θ'.
-        S, C = g.vv_va[nvv] @ g.vv_vb[nvv], g.vv_va[nvv + 1] @ g.vv_vb[nvv + 1]
-        hS, hC = vv_h[nvv], vv_h[nvv + 1]
-        S_dot, C_dot = vv_dot[nvv], vv_dot[nvv + 1]
+        # PP: ẍ_a − ẍ_b without the q̈ terms
+        h[s._pp_rows_flat] = ((t2[s._pp_1] - t2[s._pp_2]) * (1.0 / L)).ravel()
+        # dot rows: ((x1 − x2) · x3)'' = d̈ · x3 + 2 ḋ · ẋ3 + d · ẍ3 without the q̈ terms
+        d1, d2, d3 = s._d1, s._d2, s._d3
+        dd = xd[d1] - xd[d2]
+        x3d = xd[d3]
+        pairs = _dot(
+            np.concatenate([t2[d1] - t2[d2], dd, g.d, dd, g.d]),
+            np.concatenate([g.x3, x3d, t2[d3], g.x3, x3d]),
+        ).reshape(5, -1)
+        second = (pairs[0] + 2.0 * pairs[1] + pairs[2]) * s._dscale
+        nvv = s._nvv
+        h[self.vv_rows] = second[:nvv]
+        h[self.pv_rows] = second[nvv + 2 :]
+        # driver: f = S c − C s with c = cos θ', s = sin θ'
+        SC = _dot(g.d[nvv : nvv + 2], g.x3[nvv : nvv + 2])
+        S, C = float(SC[0]), float(SC[1])
+        hS, hC = float(second[nvv]), float(second[nvv + 1])
+        S_dot = float(pairs[3, nvv] + pairs[4, nvv])
+        C_dot = float(pairs[3, nvv + 1] + pairs[4, nvv + 1])
         th = theta - self.theta0
-        c, s = np.cos(th), np.sin(th)
+        c, sn = math.cos(th), math.sin(th)
         h[self.driver_row] = (
             hS * c
-            - hC * s
-            - 2.0 * theta_dot * (S_dot * s + C_dot * c)
-            - theta_dot**2 * (S * c - C * s)
-            - theta_ddot * (S * s + C * c)
+            - hC * sn
+            - 2.0 * theta_dot * (S_dot * sn + C_dot * c)
+            - theta_dot**2 * (S * c - C * sn)
+            - theta_ddot * (S * sn + C * c)
         )
         out: FloatArray = -h
         return out
 
 
+class _Slots:
+    """The private index arrays :meth:`ConstraintStructure.__post_init__` adds (typing only)."""
+
+    _owners: IntArray
+    _pos_owner: IntArray
+    _locals: FloatArray
+    _pp_1: IntArray
+    _pp_2: IntArray
+    _pp_ab: IntArray
+    _pp_sign: FloatArray
+    _pp_rows_flat: IntArray
+    _d1: IntArray
+    _d2: IntArray
+    _d3: IntArray
+    _d123: IntArray
+    _dscale: FloatArray
+    _jindex: IntArray
+    _const_values: FloatArray
+    _nvv: int
+    _kpv: int
+
+
 class _Geometry:
-    """The stacked body-fixed vectors of every primitive (or their ω-products), by kind."""
+    """The turned body-fixed vectors of a configuration (internal).
 
-    __slots__ = (
-        "pe",
-        "pp_sa",
-        "pp_sb",
-        "pv_sa",
-        "pv_sb",
-        "pv_v",
-        "slices",
-        "vectors",
-        "vv_va",
-        "vv_vb",
-    )
+    ``v``: every stacked vector turned, ``R_b c``; ``x``: the same with the bodies' reference
+    points added to the material points; ``d``, ``x3``: ``x1 − x2`` and ``x3`` of every dot
+    row.
+    """
 
-    def __init__(self, pe: FloatArray, vectors: FloatArray, slices: tuple[slice, ...]) -> None:
-        self.pe = pe
-        self.vectors = vectors
-        self.slices = slices
-        (
-            self.pp_sa,
-            self.pp_sb,
-            self.vv_va,
-            self.vv_vb,
-            self.pv_sa,
-            self.pv_sb,
-            self.pv_v,
-        ) = (vectors[k] for k in slices)
+    __slots__ = ("d", "v", "x", "x3")
+
+    def __init__(self, v: FloatArray, x: FloatArray, d: FloatArray, x3: FloatArray) -> None:
+        self.v = v
+        self.x = x
+        self.d = d
+        self.x3 = x3
 
 
 def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -401,13 +457,9 @@ def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
     return out
 
 
-def _skew_rows(s: FloatArray) -> FloatArray:
-    """``[s]×`` for each row of ``s`` (shape ``(k, 3)`` -> ``(k, 3, 3)``)."""
-    out = np.zeros((s.shape[0], 3, 3))
-    out[:, 0, 1], out[:, 0, 2] = -s[:, 2], s[:, 1]
-    out[:, 1, 0], out[:, 1, 2] = s[:, 2], -s[:, 0]
-    out[:, 2, 0], out[:, 2, 1] = -s[:, 1], s[:, 0]
-    return out
+#: ``[s]×`` of a row ``s``, flattened row-major: ``s[_SKEW_SOURCE] * _SKEW_SIGN``.
+_SKEW_SOURCE = np.array([0, 2, 1, 2, 0, 0, 1, 0, 0])
+_SKEW_SIGN = np.array([0.0, -1.0, 1.0, 1.0, 0.0, -1.0, -1.0, 1.0, 0.0])
 
 
 # ---------------------------------------------------------------------------- building

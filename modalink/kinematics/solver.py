@@ -14,8 +14,10 @@ cannot be reached: the drive is at or past a toggle position.
 
 Each step first tries the quick Newton (``SolverOptions.quick``, what a transient's steps of a
 few degrees use): the Jacobian at the prediction is factored once (QR without pivoting) and
-reused by every correction until one is at the round-off level (so the position is converged
-to rounding, as the full Newton's), then the Jacobian at the converged position is factored
+reused by every correction until one is at the round-off level, or the next one, extrapolated
+from the chord iteration's linear contraction, would be (so the position is converged to
+rounding, as the full Newton's); corrections below 1e-4 rad turn the bodies by the
+second-order exponential, orthogonal to rounding there. Then the Jacobian at the converged position is factored
 for the rates. Conditioning is screened by LAPACK's O(n²) condition estimate of the
 triangular factor; the singular values are computed only when the screen cannot rule out the
 warning or singular thresholds, or when asked for (``KinematicState.sigma_min``,
@@ -512,8 +514,10 @@ class MechanismSolver:
         is checked on the diagonal of its factor) and reused by every correction (a chord
         iteration: each correction shrinks the error by about the prediction's error, 1e-5
         for the 3-degree steps of a transient). The iteration stops after a correction at the
-        round-off level (``≤ _ROUND_OFF``), so the position is converged to rounding, and the
-        residual there must pass ``tolerance``. The rates are solved with the Jacobian at the
+        round-off level (``≤ _ROUND_OFF``), or one whose successor, extrapolated from the
+        contraction ``size / last`` of the two latest corrections, would be (usually the
+        second correction, so one residual evaluation fewer); the position is then converged
+        to rounding, and the residual there must pass ``tolerance``. The rates are solved with the Jacobian at the
         converged position (a second factorization), so they are the full Newton's. Anything
         else (a rank-deficient factor, a growing or too large correction, no convergence in
         ``quick_iterations``) returns ``None`` and the caller runs the full Newton.
@@ -536,9 +540,15 @@ class MechanismSolver:
             moved += size
             if not size < 0.5 * last or moved > o.max_correction:
                 return None  # not contracting (or NaN), or a jump to another branch
-            p = p - dq.reshape(-1, 6)[:, :3] * L
-            R = _rotation(-dq.reshape(-1, 6)[:, 3:]) @ R
-            if size <= _ROUND_OFF:
+            dq6 = dq.reshape(-1, 6)
+            p = p - dq6[:, :3] * L
+            if size <= _SMALL_ANGLE:
+                R = _small_rotation(-dq6[:, 3:], R)
+            else:
+                R = _rotation(-dq6[:, 3:]) @ R
+            # converged to rounding when this correction, or the next one extrapolated from
+            # the chord's linear contraction (size / last), is at the round-off level
+            if size <= _ROUND_OFF or (last < math.inf and size * (size / last) <= _ROUND_OFF):
                 break
             last = size
             phi = cs.evaluate(p, R, theta, jacobian=False).phi
@@ -821,6 +831,22 @@ def _rotation(phi: FloatArray) -> FloatArray:
 
 
 _EYE3 = np.eye(3)
+
+#: Largest rotation correction (rad) turned by :func:`_small_rotation`.
+_SMALL_ANGLE = 1e-4
+
+
+def _small_rotation(phi: FloatArray, R: FloatArray) -> FloatArray:
+    """``E R`` with ``E = I + [φ]× + [φ]×² / 2`` for small rotation vectors ``φ`` ``(k, 3)``.
+
+    ``Eᵀ E = I + [φ]×⁴ / 4`` exactly, so for ``|φ| ≤ _SMALL_ANGLE`` = 1e-4 the result is
+    orthogonal to 2.5e-17 (below rounding); it differs from ``exp([φ]×) R`` by ``|φ|³ / 6``,
+    which only changes the next Newton correction, not the converged position.
+    """
+    S = (phi[:, _SKEW_SOURCE] * _SKEW_SIGN).reshape(-1, 3, 3)
+    SR = S @ R
+    out: FloatArray = R + SR + 0.5 * (S @ SR)
+    return out
 
 
 def _layout(scene: Scene, cs: ConstraintStructure) -> MechanismLayout:
