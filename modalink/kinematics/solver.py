@@ -17,12 +17,12 @@ few degrees use): the Jacobian at the prediction is factored once (QR without pi
 reused by every correction until one is at the round-off level, or the next one, extrapolated
 from the chord iteration's linear contraction, would be (so the position is converged to
 rounding, as the full Newton's); corrections below 1e-4 rad turn the bodies by the
-second-order exponential, orthogonal to rounding there. Then the Jacobian at the converged position is factored
-for the rates. Conditioning is screened by LAPACK's O(n²) condition estimate of the
-triangular factor; the singular values are computed only when the screen cannot rule out the
-warning or singular thresholds, or when asked for (``KinematicState.sigma_min``,
-``condition``). A rank-deficient factor, a correction that does not shrink or too many
-iterations fall back to the full Newton of the step, below.
+second-order exponential, orthogonal to rounding there. Then the Jacobian at the converged
+position is factored for the rates. Conditioning is screened by LAPACK's O(n²) condition
+estimate of the triangular factor; the singular values are computed only when the screen
+cannot rule out the warning or singular thresholds, or when asked for
+(``KinematicState.sigma_min``, ``condition``). A rank-deficient factor, a correction that
+does not shrink or too many iterations fall back to the full Newton of the step, below.
 
 Redundant constraints (a planar loop written in 3-D gives more equations than unknowns) are
 handled by rank-revealing least squares: QR with column pivoting (LAPACK ``dgeqp3``) of the
@@ -517,10 +517,11 @@ class MechanismSolver:
         round-off level (``≤ _ROUND_OFF``), or one whose successor, extrapolated from the
         contraction ``size / last`` of the two latest corrections, would be (usually the
         second correction, so one residual evaluation fewer); the position is then converged
-        to rounding, and the residual there must pass ``tolerance``. The rates are solved with the Jacobian at the
-        converged position (a second factorization), so they are the full Newton's. Anything
-        else (a rank-deficient factor, a growing or too large correction, no convergence in
-        ``quick_iterations``) returns ``None`` and the caller runs the full Newton.
+        to rounding, and the residual there must pass ``tolerance``. The rates are solved with
+        the Jacobian at the converged position (a second factorization), so they are the full
+        Newton's. Anything else (a rank-deficient factor, a growing or too large correction,
+        no convergence in ``quick_iterations``) returns ``None`` and the caller runs the full
+        Newton.
         """
         cs, o = self.constraints, self.options
         if cs.n_rows < cs.n_coordinates:
@@ -776,7 +777,7 @@ class _QR:
         qr, tau, _, info = lapack.dgeqrf(J)
         if info != 0:
             return None
-        R = np.triu(qr[:n])
+        R = qr[:n] * _upper(n)
         diag = np.abs(np.diagonal(R))
         if not diag.min() > rcond * diag.max():
             return None
@@ -795,6 +796,14 @@ class _QR:
     def rcond1(self) -> float:
         """LAPACK's estimate of the reciprocal 1-norm condition number of ``R``."""
         return _rcond1(self.R)
+
+
+@functools.cache
+def _upper(n: int) -> FloatArray:
+    """The 0/1 mask of the upper triangle of an ``(n, n)`` matrix (read-only, cached)."""
+    out: FloatArray = np.triu(np.ones((n, n)))
+    out.setflags(write=False)
+    return out
 
 
 def _rcond1(R: FloatArray) -> float:
