@@ -5,8 +5,8 @@
   shows it (the frequencies are in the ``modes`` JSON).
 * :func:`write_history_vtk` — a time history (the node displacements of every step) as a
   series of VTK files (``name_0000.vtu``, …) with a ParaView ``.pvd`` collection.
-* :func:`write_mode_gif` — one mode shape, scaled and animated as a GIF (matplotlib's Pillow
-  writer).
+* :func:`write_mode_gif` — one mode shape, scaled and animated as a GIF (matplotlib draws the
+  frames, Pillow writes the GIF).
 
 VTK writing uses ``meshio`` (the ``export`` extra); a missing package raises
 :class:`~modalink.exceptions.BackendMissingError` naming it.
@@ -15,7 +15,6 @@ VTK writing uses ``meshio`` (the ``export`` extra); a missing package raises
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -132,7 +131,7 @@ def write_mode_gif(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from PIL import Image
 
     count = analysis.node_shapes.shape[0]
     if not 1 <= mode <= count:
@@ -162,21 +161,32 @@ def write_mode_gif(
         lim = x.mean(axis=0)
         for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), lim, strict=True):
             setter(c - 0.6 * size, c + 0.6 * size)
-
-        def draw(k: int) -> list[Any]:
+        # The view never changes: the axes, panes, ticks and the grey undeformed mesh are
+        # rendered once, and each frame only restores that background and draws the mode's
+        # line on it (the full 3-D redraw of every frame was most of the time).
+        canvas = fig.canvas
+        line.set_visible(False)
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
+        line.set_visible(True)
+        images = []
+        for k in range(frames):
             line.set_data_3d(*polyline(x + s * math.cos(2 * math.pi * k / frames) * u))
-            return [line]
-
-        anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+            canvas.restore_region(background)  # type: ignore[attr-defined]
+            ax.draw_artist(line)
+            rgba = np.asarray(canvas.buffer_rgba())  # type: ignore[attr-defined]
+            images.append(Image.fromarray(rgba.copy()).convert("RGB"))
         target = Path(path)
         with atomic_path(target) as tmp:
-            # Pillow picks the format from the file name: render to a .gif beside the temp file
-            gif = tmp.with_name(tmp.name + ".gif")
-            try:
-                anim.save(str(gif), writer=PillowWriter(fps=12))
-                os.replace(gif, tmp)
-            finally:
-                gif.unlink(missing_ok=True)
+            with tmp.open("wb") as fh:
+                images[0].save(
+                    fh,
+                    format="GIF",
+                    save_all=True,
+                    append_images=images[1:],
+                    duration=round(1000 / 12),
+                    loop=0,
+                )
     finally:
         plt.close(fig)
     return target
