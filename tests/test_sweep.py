@@ -127,3 +127,31 @@ def test_cli_sweep_json(capsys):
 def test_sweep_needs_a_mechanism(capsys):
     assert main(["sweep", str(ROOT / "tests" / "scenes" / "frame.toml")]) == 2
     assert "mechanism" in capsys.readouterr().err
+
+
+def test_sweep_matrices_are_symmetric_so_its_skipped_check_cannot_fail(paper):
+    """The sweep calls solve_modes(check_symmetry=False) on the parametric model's K and M.
+
+    They are sums of symmetric pieces (and the fallback's per-position assembly is symmetrised),
+    so they are symmetric to rounding; the skipped check refuses |A - Aᵀ| > 1e-10 max |A|
+    (solvers.eigen.interface.SYMMETRY_RTOL). Measured: ~1e-35 relative for the exact model, 0 for
+    the fallback; 1e-14 leaves any BLAS's rounding room and is still 1e4x inside the check.
+    """
+    from modalink.assembly import parametric
+    from modalink.kinematics import MechanismSolver
+    from modalink.solvers.eigen.interface import SYMMETRY_RTOL
+
+    solver = MechanismSolver(paper)
+    models = (
+        parametric.parametric_model(paper),
+        parametric._fallback(paper, paper.at().dofmap, "forced by the test"),
+    )
+    assert models[0].exact
+    assert not models[1].exact
+    for model in models:
+        for theta in np.radians([0.0, 37.0, 141.0, 263.0]):
+            mats = model.at(solver.solve(float(theta)))
+            for A in (mats.K, mats.M):
+                scale = abs(A).max()
+                assert abs(A - A.T).max() <= 1e-14 * scale
+    assert 1e-14 < SYMMETRY_RTOL

@@ -409,7 +409,12 @@ def _sweep_loop(
         start = None
         if warm_start and prev_shapes is not None:
             start = _predicted_start(prev_shapes, older_shapes, M)
-        modes = solve_modes(K, M, p, solver=solver, tolerance=tolerance, start=start, seed=rng)
+        # the parametric model's K and M are sums of symmetric pieces (symmetric to rounding,
+        # tests/test_sweep.py), so solve_modes' symmetry check could not fail: skipped
+        modes = solve_modes(
+            K, M, p, solver=solver, tolerance=tolerance, start=start, seed=rng,
+            check_symmetry=False,
+        )  # fmt: skip
         td = time.perf_counter()
         shapes = np.asarray(modes.shapes)
         deriv = model.derivatives(state)

@@ -368,6 +368,7 @@ def solve_modes(
     on_failure: Literal["raise", "warn"] = "raise",
     max_iterations: int | None = None,
     backend_options: dict[str, Any] | None = None,
+    check_symmetry: bool = True,
 ) -> Modes:
     """Lowest natural modes of ``K phi = lambda M phi``, certified.
 
@@ -412,6 +413,11 @@ def solve_modes(
         Backend specific: subspace ``{"vectors": q, "residual_tolerance": 1e-9}``;
         arpack ``{"ncv": ...}``; slepc ``{"method": "krylovschur" | "subspace",
         "ncv": ..., "factorization": "lu" | "cholesky"}``.
+    check_symmetry
+        Check that ``K`` and ``M`` are symmetric (``|A - A^T| <= 1e-10 max |A|``, two sparse
+        transposes and differences). ``False`` only for matrices symmetric by construction
+        (e.g. the parametric model's, sums of symmetric pieces), where the check cannot fail;
+        the certificate's residual and orthogonality checks run either way.
 
     Returns
     -------
@@ -443,8 +449,9 @@ def solve_modes(
     Mc = _as_csr(M, "M")
     if Mc.shape != (n, n):
         raise InputError(f"wrong M dimensions {Mc.shape}, should be ({n}, {n})")
-    _check_symmetric(Kc, "K")
-    _check_symmetric(Mc, "M")
+    if check_symmetry:
+        _check_symmetric(Kc, "K")
+        _check_symmetric(Mc, "M")
     m_diag = Mc.diagonal()
     if np.any(m_diag < 0):
         i = int(np.flatnonzero(m_diag < 0)[0])
