@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from modalink.vocabulary import FloatArray
+from modalink.vocabulary import FloatArray, read_only
 
 __all__ = ["cross", "orthonormalize", "perpendicular_pair", "rotation_vector_to_matrix", "skew"]
 
@@ -121,8 +121,11 @@ def orthonormalize(rotations: FloatArray) -> FloatArray:
     """
     R = np.asarray(rotations, dtype=float)
     gram = np.swapaxes(R, -1, -2) @ R
-    out: FloatArray = R @ (1.5 * np.eye(3) - 0.5 * gram)
+    out: FloatArray = R @ (_THREE_HALVES_EYE - 0.5 * gram)
     return out
+
+
+_THREE_HALVES_EYE = read_only(1.5 * np.eye(3))
 
 
 def perpendicular_pair(axis: FloatArray) -> tuple[FloatArray, FloatArray]:

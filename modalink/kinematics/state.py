@@ -446,6 +446,10 @@ class _Conditioning:
         return self._values
 
 
+_ZERO_ROW = frozen(np.zeros((1, 3)))
+_EYE_BLOCK = frozen(np.eye(3)[None])
+
+
 class _BodyMotion:
     """Body motion with ``ground`` appended as the last row (index ``n_bodies``)."""
 
@@ -459,9 +463,9 @@ class _BodyMotion:
         angular_accelerations: FloatArray,
         reference0: FloatArray,
     ) -> None:
-        z = np.zeros((1, 3))
+        z = _ZERO_ROW
         self.p = np.concatenate([origins, z])
-        self.R = np.concatenate([rotations, np.eye(3)[None]])
+        self.R = np.concatenate([rotations, _EYE_BLOCK])
         self.v = np.concatenate([origin_velocities, z])
         self.w = np.concatenate([angular_velocities, z])
         self.a = np.concatenate([origin_accelerations, z])
