@@ -675,3 +675,50 @@ def test_quick_newton_falls_back_near_a_toggle():
     # to the distance from the change point) moves by that: ~1e-3 relative at most.
     assert a.condition == pytest.approx(b.condition, rel=1e-3)
     close(a.positions, b.positions, 1e-8)
+
+
+def test_small_rotation_is_orthogonal_and_close_to_the_exponential():
+    """``_small_rotation`` (I + [φ]× + [φ]×²/2) R, the quick Newton's update for corrections.
+
+    Closed form: Eᵀ E = I + [φ]×⁴ / 4, so at |φ| = 1e-4 (its largest use) the orthogonality
+    defect is 2.5e-17 plus the rounding of the products (measured 8.9e-16; bound 1e-13, 100x
+    that, still 1e5 below the 1e-8 defect of a first-order update I + [φ]×). It differs from
+    exp([φ]×) R by the remainder of the series from the third order, ≤ |φ|³/6 (1 + |φ|) = 1.7e-13
+    in the 2-norm (measured 1.6e-13: the bound is attained; 3e-13 adds the products' rounding).
+    """
+    from modalink.kinematics.solver import _SMALL_ANGLE, _small_rotation
+
+    rng = np.random.default_rng(3)
+    R = np.array([rotation_matrix(rng.standard_normal(3), a) for a in (0.3, 1.7, 2.9)])
+    phi = rng.standard_normal((3, 3))
+    phi *= _SMALL_ANGLE / np.linalg.norm(phi, axis=1, keepdims=True)
+    out = _small_rotation(phi, R)
+    gram = np.swapaxes(out, 1, 2) @ out
+    assert np.max(np.abs(gram - np.eye(3))) <= 1e-13
+    exact = np.array([rotation_matrix(p / np.linalg.norm(p), np.linalg.norm(p)) for p in phi])
+    assert np.max(np.abs(out - exact @ R)) <= 3e-13
+
+
+def test_quick_step_stops_when_the_next_correction_is_round_off(paper_solver, monkeypatch):
+    """A 3-degree step of the paper linkage: two corrections, one residual-only evaluation.
+
+    The chord iteration contracts by about the prediction's error (~1e-5 here), so after the
+    second correction (~1e-10) the next one extrapolates below 1e-14 and the iteration stops;
+    the position is still the full Newton's to 1e-12 of its peak (test above, and here).
+    """
+    from modalink.kinematics.constraints import ConstraintStructure
+
+    start = paper_solver.solve(0.0)
+    full = MechanismSolver(paper_solver.scene, SolverOptions(quick=False))
+    reference = full.solve(math.radians(3.0), previous=full.solve(0.0))
+    calls = {True: 0, False: 0}
+    original = ConstraintStructure.evaluate
+
+    def counted(self, p, R, theta, jacobian=True):
+        calls[jacobian] += 1
+        return original(self, p, R, theta, jacobian)
+
+    monkeypatch.setattr(ConstraintStructure, "evaluate", counted)
+    state = paper_solver.solve(math.radians(3.0), previous=start)
+    assert calls == {True: 2, False: 1}
+    close(state.positions, reference.positions, 1e-12)
