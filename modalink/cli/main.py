@@ -70,6 +70,20 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _power_of_two(text: str) -> int:
+    value = _positive_int(text)
+    if value < 4 or value & (value - 1):
+        raise argparse.ArgumentTypeError(f"expected a power of two >= 4, got {text!r}")
+    return value
+
+
+def _level(text: str) -> float:
+    value = _positive_float(text)
+    if value >= 1:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), got {text!r}")
+    return value
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -233,6 +247,10 @@ def _cmd_compare(args: argparse.Namespace) -> Outcome:
         changes["modal_counts"] = tuple(args.modes)
     if args.dt_factors is not None:
         changes["dt_factors"] = tuple(args.dt_factors)
+    if args.certify is not None:
+        changes["certify"] = args.certify
+    if args.reference_divisor is not None:
+        changes["max_reference_divisor"] = args.reference_divisor
     grid = dataclasses.replace(CompareGrid(), **changes)
     result = compare(scene, grid=grid, progress=_progress("compare"))
     text = result.to_text()
@@ -308,14 +326,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--cold", action="store_true", help="no warm start from the previous angle")
     p.add_argument("--seed", type=_seed, default=0, help="seed of the random start vectors")
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
-    p = command("compare", "modal vs direct path: error norms against run time", _cmd_compare)
+    p = command("compare", "the paths against a certified reference: error against run time",
+                _cmd_compare)  # fmt: skip
     p.add_argument(
         "--duration", type=_positive_float, default=None,
-        help="time span compared in s (default: the scene's; a mechanism: --revolutions)",
+        help="time span compared in s (default: the scene's)",
     )  # fmt: skip
     p.add_argument(
         "--revolutions", type=_positive_float, default=None,
-        help="crank revolutions compared on a mechanism (default 0.25)",
+        help="crank revolutions compared on a mechanism (default: the scene's span)",
     )  # fmt: skip
     p.add_argument(
         "--modes", type=_mode_count, nargs="+", default=None, metavar="K",
@@ -323,7 +342,15 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument(
         "--dt-factors", type=_positive_float, nargs="+", default=None, metavar="F",
-        help="direct time steps as fractions of the scene's dt (default 1 0.5 2)",
+        help="direct time steps as multiples of the scene's dt (default 1 2 4)",
+    )  # fmt: skip
+    p.add_argument(
+        "--certify", type=_level, default=None, metavar="LEVEL",
+        help="refine the reference until its estimated error is at most LEVEL (default 1e-4)",
+    )  # fmt: skip
+    p.add_argument(
+        "--reference-divisor", type=_power_of_two, default=None, metavar="D",
+        help="finest reference step dt/D, a power of two >= 4 (default 8)",
     )  # fmt: skip
     p.add_argument("-o", "--output", default=None, help="folder for CSV, JSON, PNG, markdown")
     p = command("run", "every analysis the scene asks for, and the HTML report", _cmd_run)

@@ -18,20 +18,31 @@ def _fmt(x: float | None, spec: str = ".4g") -> str:
     return format(x, spec)
 
 
+def _reference_text(comparison: Comparison) -> str:
+    ref = comparison.reference
+    if ref.estimate_method == "conservative":
+        return f"direct Newmark dt = {ref.dt:.6g} s (finest run)"
+    return (
+        f"Richardson extrapolation of direct Newmark dt = {ref.dt:.6g} s and {ref.check_dt:.6g} s"
+    )
+
+
 def compare_csv(comparison: Comparison) -> str:
-    """One row per run: its settings, wall time, overall errors and per-DOF relative errors."""
+    """One row per run: its settings, seconds, errors (total, time step, reduction) per DOF."""
     buf = io.StringIO()
     ref = comparison.reference
     buf.write(
-        f"# reference: direct newmark dt = {ref.dt:.10g} s (convergence vs dt = "
-        f"{ref.check_dt:.10g} s: max rel difference {ref.convergence_rel:.4g}); span "
+        f"# reference: {_reference_text(comparison)}, estimated error "
+        f"{ref.error_estimate:.4g} of the peak ({ref.estimate_method}); span "
         f"{comparison.span_text()}; {comparison.assumptions}; damping: {comparison.damping}\n"
     )
     dofs = list(comparison.outputs)
     head = [
-        "family", "path", "integrator", "integration", "modes", "static_correction", "dt",
-        "dt_factor", "seconds", "max_abs_error", "rms_error", "max_rel_error",
-        "vs_direct_same_dt", "vs_exact", *(f"max_rel_{d}" for d in dofs), "refused",
+        "family", "path", "integrator", "integration", "modes", "static_correction", "method",
+        "size", "interior_modes", "dt", "dt_factor", "seconds", "offline_seconds",
+        "online_seconds", "max_abs_error", "rms_error", "max_rel_error", "time_step_error",
+        "reduction_error", "error_indicator", "break_even_revolutions", "vs_exact",
+        "in_reference", *(f"max_rel_{d}" for d in dofs), "refused",
     ]  # fmt: skip
     buf.write(",".join(head) + "\n")
     for r in comparison.runs:
@@ -42,14 +53,23 @@ def compare_csv(comparison: Comparison) -> str:
             r.integration or "",
             "" if r.modes is None else str(r.modes),
             "" if r.static_correction is None else str(r.static_correction).lower(),
+            r.method or "",
+            "" if r.size is None else str(r.size),
+            "" if r.interior_modes is None else str(r.interior_modes),
             f"{r.dt:.10g}",
             f"{r.dt_factor:.10g}",
             _fmt(r.seconds, ".6g"),
+            _fmt(r.offline_seconds, ".6g"),
+            _fmt(r.online_seconds, ".6g"),
             _fmt(r.max_abs_error, ".6e"),
             _fmt(r.rms_error, ".6e"),
             _fmt(r.max_rel_error, ".6e"),
-            _fmt(r.vs_direct_same_dt, ".6e"),
+            _fmt(r.time_step_error, ".6e"),
+            _fmt(r.reduction_error, ".6e"),
+            _fmt(r.error_indicator, ".6e"),
+            "inf" if r.break_even_revolutions == math.inf else _fmt(r.break_even_revolutions),
             _fmt(r.vs_exact, ".6e"),
+            str(r.in_reference).lower(),
             *(_fmt(r.per_dof[d].max_rel, ".6e") if d in r.per_dof else "" for d in dofs),
             '"' + r.refused.replace('"', "'") + '"' if r.refused else "",
         ]
@@ -60,34 +80,56 @@ def compare_csv(comparison: Comparison) -> str:
 def _assumption_text(comparison: Comparison) -> str:
     return (
         f"{comparison.assumptions}; damping: {comparison.damping}; start: {comparison.initial}; "
-        f"span {comparison.span_text()}, scene dt = {comparison.base_dt:g} s; reference: direct "
-        f"Newmark dt = {comparison.reference.dt:g} s"
+        f"span {comparison.span_text()}, scene dt = {comparison.base_dt:g} s; reference: "
+        f"{_reference_text(comparison)}"
     )
+
+
+def _what(r: CompareRun) -> str:
+    if r.path == "modal":
+        return "" if r.modes is None else f"k={r.modes}"
+    if r.path == "reduced":
+        if r.method == "craig-bampton":
+            return f"k={r.interior_modes}" + ("" if r.size is None else f", r={r.size}")
+        return "" if r.size is None else f"r={r.size}"
+    return ""
+
+
+def _breakeven(x: float | None) -> str:
+    if x is None:
+        return "–"
+    return "never" if x == math.inf else f"{x:.3g}"
 
 
 def _run_row(r: CompareRun) -> str:
     if r.refused is not None:
-        return (
-            f"| {r.family} | {r.dt:.4g} | {'' if r.modes is None else r.modes} | – | – | – | "
-            f"refused: {r.refused} |"
-        )
+        dashes = " – |" * 6
+        return f"| {r.family} | {r.dt:.4g} | {_what(r)} |{dashes} refused: {r.refused} |"
     extra = []
-    if r.vs_direct_same_dt is not None:
-        extra.append(f"vs direct same Δt {r.vs_direct_same_dt:.1e}")
+    if r.in_reference:
+        extra.append("a run of the reference")
     if r.vs_exact is not None:
         extra.append(f"vs exact {r.vs_exact:.1e}")
+    if r.path == "reduced":
+        extra.append(
+            f"offline {_fmt(r.offline_seconds, '.3f')} s + online {_fmt(r.online_seconds, '.3f')} "
+            f"s; break-even {_breakeven(r.break_even_revolutions)} rev"
+        )
+    extra.extend(r.warnings)
+    ts = "–" if r.time_step_error is None else f"{r.time_step_error:.2e}"
+    red = "–" if r.reduction_error is None else f"{r.reduction_error:.2e}"
+    ind = "–" if r.error_indicator is None else f"{r.error_indicator:.2e}"
     return (
-        f"| {r.family} | {r.dt:.4g} | {'' if r.modes is None else r.modes} | {r.seconds:.3f} | "
-        f"{r.max_rel_error:.2e} | {r.rms_error:.2e} | {'; '.join(extra)} |"
+        f"| {r.family} | {r.dt:.4g} | {_what(r)} | {r.seconds:.3f} | {r.max_rel_error:.2e} | "
+        f"{ts} | {red} | {ind} | {r.rms_error:.2e} | {'; '.join(extra)} |"
     )
 
 
 def compare_markdown(comparison: Comparison, title: str = "") -> str:
-    """The runs, the cheapest method per error level, the reference and the assumptions."""
+    """The runs, the cheapest method per certified error level, the reference, the assumptions."""
     ref = comparison.reference
-    own = 4.0 / 3.0 * ref.convergence_rel
     lines = [
-        f"# Modal versus direct path{': ' + title if title else ''}",
+        f"# Direct, modal and reduced paths{': ' + title if title else ''}",
         "",
         f"Scene `{comparison.scene_file}`; compared over {comparison.span_text()} "
         f"with the scene's Δt = {comparison.base_dt:g} s; {len(comparison.runs)} runs in "
@@ -95,13 +137,33 @@ def compare_markdown(comparison: Comparison, title: str = "") -> str:
         "",
         "## Reference",
         "",
-        f"Direct path, Newmark (average acceleration), Δt/{ref.factor} = {ref.dt:.6g} s "
-        f"({ref.seconds:.2f} s). Convergence check against Δt/{2 * ref.factor} = "
-        f"{ref.check_dt:.6g} s: largest difference {ref.convergence_abs:.3e} "
-        f"({ref.convergence_rel:.3e} of the peak); for a second-order method the reference's own "
-        f"error is about 4/3 of it, {own:.1e}. Errors below that are not resolved by the "
-        "reference.",
     ]
+    runs = ", ".join(f"{d:.6g} s" for d in ref.run_dts)
+    if ref.estimate_method == "richardson":
+        ratio = (
+            ""
+            if ref.extrapolation_ratio is None
+            else f", successive extrapolations differ in the ratio {ref.extrapolation_ratio:.1f} "
+            "(16 for fourth order)"
+        )
+        lines.append(
+            f"Richardson extrapolation U* = U(h/2) + (U(h/2) − U(h))/3 of the direct Newmark "
+            f"(average acceleration) runs at h = Δt/{ref.factor} = {ref.dt:.6g} s and h/2 = "
+            f"{ref.check_dt:.6g} s. Direct Newmark runs made: {runs} ({ref.seconds:.2f} s); "
+            f"observed order {ref.observed_order:.2f}{ratio}. **Estimated error of the "
+            f"reference: {ref.error_estimate:.2e} of the peak**, the largest difference to the "
+            "extrapolation one level coarser divided by 15 (a fourth-order extrapolation). "
+            "Error levels at or below it are not certified. The finer run differs from the "
+            f"reference by {ref.convergence_rel:.2e} of the peak (its own error)."
+        )
+    else:
+        lines.append(
+            f"The finest direct Newmark run, Δt/{ref.factor} = {ref.dt:.6g} s (runs made: "
+            f"{runs}): the observed order {ref.observed_order:.2f} is not 2, so no "
+            f"extrapolation. **Estimated error of the reference: {ref.error_estimate:.2e} of the "
+            "peak**, its difference to the next coarser run. Error levels at or below it are "
+            "not certified."
+        )
     if ref.exact_vs_reference is not None:
         lines += [
             "",
@@ -113,26 +175,41 @@ def compare_markdown(comparison: Comparison, title: str = "") -> str:
         "",
         "## Runs",
         "",
-        "Errors against the reference at each run's own time points, the largest over the "
-        "outputs " + ", ".join(f"`{o}`" for o in comparison.outputs) + " (relative: to the "
-        "peak of each output in the reference).",
+        "Errors against the reference at the time points each run shares with it, the largest "
+        "over the outputs " + ", ".join(f"`{o}`" for o in comparison.outputs) + ", relative to "
+        "the peak of each output in the reference. *Total* is the run's error; *time step* is "
+        "the direct Newmark run at the same Δt against the reference; *reduction* is the modal "
+        "or reduced run against that direct run; *indicator* is the reduced path's own error "
+        "indicator, beside its true error.",
         "",
-        "| method | Δt (s) | modes | seconds | max rel error | RMS error | remarks |",
-        "|---|---:|---:|---:|---:|---:|---|",
+        "| method | Δt (s) | size | seconds | total error | time step | reduction | indicator "
+        "| RMS error | remarks |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
         *(_run_row(r) for r in comparison.runs),
         "",
-        "## Cheapest method per error level (max relative error)",
+        "## Cheapest method per error level",
         "",
-        "| level | cheapest run | seconds | max rel error |",
-        "|---:|---|---:|---:|",
+        f"A run meets a level when its total error plus the reference's estimated error "
+        f"({ref.error_estimate:.1e}) is at most the level. Reduced runs: offline (the basis) and "
+        "online (the integration) seconds apart, and the revolutions after which the offline "
+        "cost is repaid against the direct Newmark run at the same Δt.",
+        "",
+        "| level | cheapest run | seconds | offline s | online s | total error "
+        "| break-even (rev) |",
+        "|---:|---|---:|---:|---:|---:|---:|",
     ]
     for lvl in ERROR_LEVELS:
         c = comparison.cheapest(lvl)
-        flag = " (below the reference's own error)" if lvl < own else ""
-        if c is None:
-            lines.append(f"| {lvl:g}{flag} | none of the runs | – | – |")
+        if not comparison.certified(lvl):
+            lines.append(f"| {lvl:g} | not certified (below the reference's error) | | | | | |")
+        elif c is None:
+            lines.append(f"| {lvl:g} | none of the runs | – | – | – | – | – |")
         else:
-            lines.append(f"| {lvl:g}{flag} | {c.label} | {c.seconds:.3f} | {c.max_rel_error:.2e} |")
+            lines.append(
+                f"| {lvl:g} | {c.label} | {c.seconds:.3f} | {_fmt(c.offline_seconds, '.3f')} | "
+                f"{_fmt(c.online_seconds, '.3f')} | {c.max_rel_error:.2e} | "
+                f"{_breakeven(c.break_even_revolutions) if c.path == 'reduced' else ''} |"
+            )
     lines += [
         "",
         "## Model assumptions",
@@ -146,7 +223,12 @@ def compare_markdown(comparison: Comparison, title: str = "") -> str:
 
 
 def plot_pareto(comparison: Comparison, path: str | Path, title: str = "") -> Path:
-    """Log–log maximum relative error against wall time, one series per method family."""
+    """Log–log total error against seconds, one series per method family.
+
+    Reduced runs are drawn at their offline + online seconds (filled) with their online
+    seconds alone (hollow) joined to it; the band below the reference's error estimate is
+    shaded: errors there are not certified.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -160,23 +242,33 @@ def plot_pareto(comparison: Comparison, path: str | Path, title: str = "") -> Pa
                 families.setdefault(r.family, []).append(r)
         markers = "osD^v<>ph*"
         for i, (name, runs) in enumerate(sorted(families.items())):
-            # joined in order of refinement: more modes, or a smaller time step
-            runs = sorted(runs, key=lambda r: (r.modes or 0, -r.dt))
+            # joined in order of refinement: more modes or a larger basis, or a smaller step
+            runs = sorted(runs, key=lambda r: (r.modes or r.size or 0, -r.dt))
             xs = [r.seconds for r in runs]
             ys = [max(r.max_rel_error, 1e-16) for r in runs]
-            ax.loglog(xs, ys, marker=markers[i % len(markers)], ls="-", lw=1.0, label=name)
+            mk = markers[i % len(markers)]
+            (line,) = ax.loglog(xs, ys, marker=mk, ls="-", lw=1.0, label=name)
             for r, x, y in zip(runs, xs, ys, strict=True):
-                tag = f"k={r.modes}" if r.path == "modal" else f"Δt×{r.dt_factor:g}"
+                tag = f"Δt×{r.dt_factor:g}" if r.path == "direct" else _what(r)
+                if r.path == "reduced":
+                    tag += f" Δt×{r.dt_factor:g}"
+                    if r.online_seconds is not None and r.online_seconds > 0:
+                        ax.loglog([r.online_seconds, x], [y, y], ls=":", lw=0.8,
+                                  color=line.get_color())  # fmt: skip
+                        ax.loglog([r.online_seconds], [y], marker=mk, ls="none",
+                                  mfc="none", color=line.get_color())  # fmt: skip
                 ax.annotate(tag, (x, y), fontsize=6.5, xytext=(3, 3), textcoords="offset points")
-        ref = comparison.reference
-        if ref.convergence_rel > 0:
-            ax.axhline(
-                4.0 / 3.0 * ref.convergence_rel, color="grey", ls=":", lw=1.0,
-                label="reference's own error (≈ 4/3 Δt/8–Δt/16 difference)",
-            )  # fmt: skip
-        ax.set_xlabel("wall time of the run (s)")
-        ax.set_ylabel("max error relative to the peak (reference: direct Newmark Δt/8)")
-        ax.set_title(title or "Modal vs direct path: error against run time", fontsize=11)
+        est = comparison.reference.error_estimate
+        if math.isfinite(est) and est > 0:
+            ax.axhspan(1e-16, est, color="grey", alpha=0.12, lw=0)
+            label = f"reference's estimated error {est:.1e}: not certified below"
+            ax.axhline(est, color="grey", ls=":", lw=1.0, label=label)
+        lows = [max(r.max_rel_error, 1e-12) for rs in families.values() for r in rs]
+        if lows and math.isfinite(est):
+            ax.set_ylim(bottom=max(1e-16, 0.2 * min([est, *lows])))
+        ax.set_xlabel("seconds of the run (reduced: offline + online filled, online hollow)")
+        ax.set_ylabel("max error relative to the peak (against the Richardson reference)")
+        ax.set_title(title or "Error against run time", fontsize=11)
         ax.grid(True, which="both", alpha=0.3)
         if families:
             ax.legend(fontsize=7.5, loc="best")
