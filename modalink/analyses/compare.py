@@ -3,7 +3,7 @@
 A grid of runs (:class:`CompareGrid`) of the scene's transient over its whole span -- the direct
 path with several integrators and time steps, the modal path with several mode counts, with and
 without static correction, and on a mechanism the reduced path with several bases -- is measured
-against a reference whose own error is estimated (docs/theory.md §8).
+against a reference whose own error is estimated (docs/theory.md §8.1).
 
 The reference is the Richardson extrapolation of two direct Newmark (average acceleration) runs
 at Δt/d and Δt/2d: the trapezoidal rule is second order and its global error has an expansion in
@@ -375,9 +375,10 @@ class Reference:
     ----------
     dt
         Step of the reference's time points: the coarser run of the extrapolated pair,
-        Δt / ``factor``; ``check_dt`` = Δt / (2 ``factor``) is the finer one.
+        Δt / ``factor``; ``check_dt`` = Δt / (2 ``factor``) is the finer one. With the
+        conservative estimate the reference is the finest run, at ``dt`` = ``check_dt``.
     factor
-        The divisor d of the coarser run of the pair.
+        The divisor d of ``dt``.
     run_dts, run_seconds
         Steps and wall times of every direct Newmark run made for the reference (Δt, Δt/2,
         ..., Δt/(2d)), coarsest first.
@@ -386,8 +387,9 @@ class Reference:
         over the outputs); error levels below it are not certified.
     estimate_method
         ``"richardson"`` (the two finest extrapolations differ by ~15 times the finer one's
-        error) or ``"conservative"`` (the observed order is off: the difference between the
-        extrapolated and the finer run, i.e. the finer run's own error estimate).
+        error: their largest difference over 15) or ``"conservative"`` (the observed order is
+        off: the reference is the finest run, its estimate the largest difference to the next
+        coarser run).
     observed_order
         log2 of the ratio of the successive differences of the three finest runs (2 when the
         runs are in their asymptotic range).
@@ -395,8 +397,9 @@ class Reference:
         Ratio of the successive differences of the extrapolations (16 for a fourth-order
         extrapolation), when at least four runs were made; else ``None``.
     convergence_abs, convergence_rel
-        Largest difference between the extrapolated reference and the finer run, absolute and
-        relative to the peak (per DOF in ``convergence_per_dof``): the finer run's own error.
+        Largest difference between the reference and the finest run, absolute and relative to
+        the peak (per DOF in ``convergence_per_dof``): the finest run's own error (zero when
+        the finest run is the reference).
     seconds
         Wall time of all the reference's runs; ``check_seconds`` of the finer run alone.
     peaks
