@@ -24,7 +24,7 @@ from modalink.analyses.compare import (
 )
 from modalink.analyses.transient import simulate
 from modalink.exceptions import InputError
-from modalink.reports.compare import write_compare
+from modalink.reports.compare import compare_markdown, write_compare
 from modalink.scene.types import ReducedOptions
 from modalink.vocabulary import frozen as frozen_array
 
@@ -618,3 +618,41 @@ def test_paper_whole_span_certifies_1e4():
     full = next(r for r in c.runs if r.requested_modes == "all")
     assert full.reduction_error is not None
     assert full.reduction_error < 1e-8
+
+
+def test_force_errors(monkeypatch):
+    # issue 15 item 4: the drive torque and peak stresses of every run against the reference.
+    # A stand-in adds forces that are known functions of the displacements: torque = 100 u
+    # (u = output 15.ux) and one element's peak stress 1e9 max|u|. The torque's error is then
+    # exactly the displacement error of 15.ux relative to its peak, and with every mode the
+    # reduction errors of both are round-off, as the displacements' are.
+    real = compare_module.simulate
+
+    def fake(scene, path, request=None):
+        res = real(scene, path, request=request)
+        u = np.asarray(res.series["15.ux"])
+        return dataclasses.replace(
+            res, drive_torque=frozen_array(100.0 * u), peak_stress_pa={7: 1e9 * np.abs(u).max()}
+        )
+
+    monkeypatch.setattr(compare_module, "simulate", fake)
+    grid = CompareGrid(
+        revolutions=0.05, modal_counts=(5, "all"), static_correction=(False,),
+        integrators=("newmark",), dt_factors=(1.0,), max_reference_divisor=4,
+    )  # fmt: skip
+    c = compare(load_scene(PAPER), grid=grid)
+    ref = c.reference
+    assert ref.torque_error_estimate is not None
+    assert ref.stress_error_estimate is not None
+    for r in c.runs:
+        assert r.torque_error == pytest.approx(r.per_dof["15.ux"].max_rel, rel=1e-9)
+        assert r.peak_stress_error is not None
+    full = next(r for r in c.runs if r.requested_modes == "all")
+    five = next(r for r in c.runs if r.requested_modes == 5)
+    assert full.torque_reduction_error < 1e-8
+    assert full.peak_stress_reduction_error < 1e-8
+    assert five.torque_reduction_error > 1e-3
+    doc = json.loads(json.dumps(c.to_json(), allow_nan=False))
+    assert "torque_error_estimate" in doc["reference"]
+    assert all("torque_error" in r for r in doc["runs"])
+    assert "## Forces: drive torque and peak stress" in compare_markdown(c)

@@ -111,6 +111,15 @@ REDUCED_RUNS: tuple[ReducedOptions, ...] = (
 )
 
 
+#: The force-error fields of a run, in the JSON when the runs carry forces.
+_FORCE_FIELDS = (
+    "torque_error",
+    "peak_stress_error",
+    "torque_reduction_error",
+    "peak_stress_reduction_error",
+)
+
+
 def _key(factor: float) -> float:
     return round(factor, 12)
 
@@ -251,6 +260,12 @@ class CompareRun:
     in_reference
         True for the Newmark runs the reference is made of; their errors against it are
         Richardson estimates of their own error.
+    torque_error, peak_stress_error
+        With ``forces = true``: the largest error of the drive torque relative to the
+        reference's peak torque, and the largest error of the elements' peak stresses relative
+        to the reference's largest peak stress; ``None`` without forces.
+    torque_reduction_error, peak_stress_reduction_error
+        The same against the direct Newmark run at the same Δt (modal and reduced runs).
     warnings
         What the run flagged (e.g. an error indicator above its tolerance).
     refused
@@ -281,6 +296,10 @@ class CompareRun:
     break_even_revolutions: float | None = None
     vs_exact: float | None = None
     in_reference: bool = False
+    torque_error: float | None = None
+    peak_stress_error: float | None = None
+    torque_reduction_error: float | None = None
+    peak_stress_reduction_error: float | None = None
     warnings: tuple[str, ...] = ()
     refused: str | None = None
 
@@ -361,6 +380,9 @@ class CompareRun:
             doc["vs_exact"] = self.vs_exact
         if self.in_reference:
             doc["in_reference"] = True
+        for name in _FORCE_FIELDS:
+            if getattr(self, name) is not None:
+                doc[name] = json_float(getattr(self, name))
         if self.warnings:
             doc["warnings"] = list(self.warnings)
         doc["refused"] = self.refused
@@ -407,6 +429,10 @@ class Reference:
     exact_dt, exact_modes, exact_vs_reference, exact_seconds
         Fixed structures: the exact all-mode modal solution (step, modes) and its largest
         relative difference to the reference; ``None`` for a mechanism.
+    torque_error_estimate, stress_error_estimate
+        With ``forces = true``: the same estimate for the extrapolated drive torque (relative
+        to its peak) and for the extrapolated peak stresses (relative to the largest); ``None``
+        when the runs carry no forces.
     """
 
     dt: float
@@ -430,6 +456,8 @@ class Reference:
     exact_modes: int | None = None
     exact_vs_reference: float | None = None
     exact_seconds: float | None = None
+    torque_error_estimate: float | None = None
+    stress_error_estimate: float | None = None
 
     def certified(self, level: float) -> bool:
         """Whether an error ``level`` (relative to the peak) is above the reference's error."""
@@ -460,6 +488,10 @@ class Reference:
             },
             "peaks": dict(self.peaks),
         }
+        if self.torque_error_estimate is not None:
+            doc["torque_error_estimate"] = json_float(self.torque_error_estimate)
+        if self.stress_error_estimate is not None:
+            doc["stress_error_estimate"] = json_float(self.stress_error_estimate)
         if self.exact_dt is not None:
             doc["exact"] = {
                 "path": "modal",
@@ -790,7 +822,7 @@ Runner = Callable[[float], tuple[SimulationResult, float]]
 
 def _reference(
     newmark_run: Runner, grid: CompareGrid, notes: list[str]
-) -> tuple[Reference, SimulationResult, set[float]]:
+) -> tuple[Reference, SimulationResult, set[float], list[SimulationResult]]:
     """Refine the Newmark runs until the Richardson estimate certifies ``grid.certify``."""
     factors = [1.0, 0.5, 0.25]
     runs = [newmark_run(f) for f in factors]
@@ -853,7 +885,7 @@ def _reference(
         extrapolation_ratio=ratio,
     )
     used = {_key(factors[-1])} if method == "conservative" else {_key(f) for f in factors[-2:]}
-    return ref, reference, used
+    return ref, reference, used, [r for r, _ in runs]
 
 
 def compare(
@@ -946,7 +978,14 @@ def compare(
         return cache[_key(f)]
 
     with blas_threads(g.blas_threads):
-        reference, ref, used = _reference(newmark_run, g, notes)
+        reference, ref, used, ref_runs = _reference(newmark_run, g, notes)
+        forces = _force_reference(ref_runs, reference.estimate_method == "conservative")
+        if forces is not None:
+            reference = dataclasses.replace(
+                reference,
+                torque_error_estimate=forces.torque_estimate,
+                stress_error_estimate=forces.stress_estimate,
+            )
         exact: SimulationResult | None = None
         if not moving:
             ex_req = dataclasses.replace(
@@ -964,7 +1003,7 @@ def compare(
                 exact_vs_reference=error_norms(exact, ref)[0].max_rel,
                 exact_seconds=exact_seconds,
             )
-        ctx = _Context(scene, ref, exact, cache, used, _revolutions(scene, ref))
+        ctx = _Context(scene, ref, exact, cache, used, _revolutions(scene, ref), forces)
         runs: list[CompareRun] = []
         for integ_name, f in direct_plan:
             if integ_name == "newmark" and _key(f) in cache:
@@ -1050,6 +1089,7 @@ class _Context:
     newmark: Mapping[float, tuple[SimulationResult, float]]
     used: set[float]
     revolutions: float | None
+    forces: _Forces | None = None
 
     def run(
         self,
@@ -1128,6 +1168,8 @@ class _Context:
                 error_indicator=res.error_indicator,
                 break_even_revolutions=be,
             )
+        if self.forces is not None:
+            fields.update(self.forces.errors(res, None if same is None else same[0], path))
         return CompareRun(
             path=path,
             integrator=res.integrator if path == "direct" else "newmark",
@@ -1167,3 +1209,88 @@ def _break_even(
         return None
     saved_per_revolution = (direct - online) / revolutions
     return offline / saved_per_revolution if saved_per_revolution > 0 else math.inf
+
+
+# ----------------------------------------------------------------------------- forces
+
+
+def _torque(res: SimulationResult) -> SimulationResult | None:
+    """The drive torque of a run as a one-series result (for :func:`error_norms`)."""
+    if res.drive_torque is None:
+        return None
+    return dataclasses.replace(res, series={"drive_torque": res.drive_torque})
+
+
+def _stress_distance(a: Mapping[int, float] | None, b: Mapping[int, float] | None) -> float | None:
+    """Largest |a_e − b_e| over the common elements, relative to the largest |b_e|."""
+    if not a or not b:
+        return None
+    common = [e for e in b if e in a]
+    peak = max(abs(v) for v in b.values())
+    if not common or peak == 0:
+        return None
+    return max(abs(a[e] - b[e]) for e in common) / peak
+
+
+def _extrapolated_stress(c: Mapping[int, float], f: Mapping[int, float]) -> dict[int, float]:
+    c3 = 1.0 / (2.0**_ORDER - 1.0)
+    return {e: f[e] + c3 * (f[e] - c[e]) for e in f if e in c}
+
+
+@dataclass(frozen=True)
+class _Forces:
+    """The reference's drive torque and peak stresses, and their error estimates."""
+
+    torque: SimulationResult | None
+    stress: Mapping[int, float] | None
+    torque_estimate: float | None
+    stress_estimate: float | None
+
+    def errors(
+        self, res: SimulationResult, same: SimulationResult | None, path: str
+    ) -> dict[str, float | None]:
+        own = _torque(res)
+        out: dict[str, float | None] = {
+            "torque_error": None
+            if own is None or self.torque is None
+            else error_norms(own, self.torque)[0].max_rel,
+            "peak_stress_error": _stress_distance(res.peak_stress_pa, self.stress),
+        }
+        if path != "direct" and same is not None:
+            other = _torque(same)
+            out["torque_reduction_error"] = (
+                None if own is None or other is None else error_norms(own, other)[0].max_rel
+            )
+            out["peak_stress_reduction_error"] = _stress_distance(
+                res.peak_stress_pa, same.peak_stress_pa
+            )
+        return out
+
+
+def _force_reference(runs: list[SimulationResult], conservative: bool) -> _Forces | None:
+    """The drive torque and peak stresses extrapolated as the displacements are (§8.1)."""
+    if not any(r.drive_torque is not None or r.peak_stress_pa for r in runs[-3:]):
+        return None
+    a, b, c = runs[-3:]
+    torque = None
+    t_est = None
+    views = [_torque(r) for r in (a, b, c)]
+    if all(v is not None for v in views):
+        ta, tb, tc = (v for v in views if v is not None)
+        if conservative:
+            torque, t_est = tc, error_norms(tb, tc)[0].max_rel
+        else:
+            torque = richardson(tb, tc)
+            coarser = richardson(ta, tb)
+            t_est = error_norms(coarser, torque)[0].max_rel / (2.0**_EXTRAPOLATED_ORDER - 1.0)
+    stress = None
+    s_est = None
+    sa, sb, sc = a.peak_stress_pa, b.peak_stress_pa, c.peak_stress_pa
+    if sa and sb and sc:
+        if conservative:
+            stress, s_est = dict(sc), _stress_distance(sb, sc)
+        else:
+            stress = _extrapolated_stress(sb, sc)
+            d = _stress_distance(_extrapolated_stress(sa, sb), stress)
+            s_est = None if d is None else d / (2.0**_EXTRAPOLATED_ORDER - 1.0)
+    return _Forces(torque, stress, t_est, s_est)

@@ -42,7 +42,8 @@ def compare_csv(comparison: Comparison) -> str:
         "size", "interior_modes", "dt", "dt_factor", "seconds", "offline_seconds",
         "online_seconds", "max_abs_error", "rms_error", "max_rel_error", "time_step_error",
         "reduction_error", "error_indicator", "break_even_revolutions", "vs_exact",
-        "in_reference", *(f"max_rel_{d}" for d in dofs), "refused",
+        "in_reference", "torque_error", "peak_stress_error", "torque_reduction_error",
+        "peak_stress_reduction_error", *(f"max_rel_{d}" for d in dofs), "refused",
     ]  # fmt: skip
     buf.write(",".join(head) + "\n")
     for r in comparison.runs:
@@ -70,6 +71,10 @@ def compare_csv(comparison: Comparison) -> str:
             "inf" if r.break_even_revolutions == math.inf else _fmt(r.break_even_revolutions),
             _fmt(r.vs_exact, ".6e"),
             str(r.in_reference).lower(),
+            _fmt(r.torque_error, ".6e"),
+            _fmt(r.peak_stress_error, ".6e"),
+            _fmt(r.torque_reduction_error, ".6e"),
+            _fmt(r.peak_stress_reduction_error, ".6e"),
             *(_fmt(r.per_dof[d].max_rel, ".6e") if d in r.per_dof else "" for d in dofs),
             '"' + r.refused.replace('"', "'") + '"' if r.refused else "",
         ]
@@ -123,6 +128,45 @@ def _run_row(r: CompareRun) -> str:
         f"| {r.family} | {r.dt:.4g} | {_what(r)} | {r.seconds:.3f} | {r.max_rel_error:.2e} | "
         f"{ts} | {red} | {ind} | {r.rms_error:.2e} | {'; '.join(extra)} |"
     )
+
+
+def _e2(x: float | None) -> str:
+    return "–" if x is None or not math.isfinite(x) else f"{x:.2e}"
+
+
+def _forces_section(comparison: Comparison) -> list[str]:
+    """The drive-torque and peak-stress errors beside the displacement errors, if any."""
+    runs = [
+        r
+        for r in comparison.runs
+        if r.refused is None and (r.torque_error is not None or r.peak_stress_error is not None)
+    ]
+    if not runs:
+        return []
+    ref = comparison.reference
+    return [
+        "",
+        "## Forces: drive torque and peak stress",
+        "",
+        "The drive torque (relative to the reference's peak torque) and the elements' peak "
+        "extreme-fibre stresses (relative to the reference's largest) against the reference, "
+        "extrapolated as the displacements are (estimated error: torque "
+        f"{_e2(ref.torque_error_estimate)}, peak stress {_e2(ref.stress_error_estimate)}; the "
+        "peak of a sampled history is not a smooth function of the step, so the latter is "
+        "indicative); the reduction columns are against the direct run at the same Δt: "
+        "stresses converge more slowly under truncation than displacements, and the static "
+        "correction is where it shows.",
+        "",
+        "| method | Δt (s) | size | displacement | torque | peak stress | reduction: "
+        "displacement | torque | peak stress |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        *(
+            f"| {r.family} | {r.dt:.4g} | {_what(r)} | {_e2(r.max_rel_error)} | "
+            f"{_e2(r.torque_error)} | {_e2(r.peak_stress_error)} | {_e2(r.reduction_error)} | "
+            f"{_e2(r.torque_reduction_error)} | {_e2(r.peak_stress_reduction_error)} |"
+            for r in runs
+        ),
+    ]
 
 
 def compare_markdown(comparison: Comparison, title: str = "") -> str:
@@ -210,6 +254,7 @@ def compare_markdown(comparison: Comparison, title: str = "") -> str:
                 f"{_fmt(c.online_seconds, '.3f')} | {c.max_rel_error:.2e} | "
                 f"{_breakeven(c.break_even_revolutions) if c.path == 'reduced' else ''} |"
             )
+    lines += _forces_section(comparison)
     lines += [
         "",
         "## Model assumptions",
