@@ -68,6 +68,7 @@ from modalink.vocabulary import (
 __all__ = [
     "ERROR_LEVELS",
     "REDUCED_RUNS",
+    "REPORT_GRID",
     "CompareGrid",
     "CompareRun",
     "Comparison",
@@ -199,6 +200,15 @@ class CompareGrid:
             raise InputError(
                 f"compare: grid.revolutions must be positive, got {self.revolutions!r}"
             )
+
+
+#: A lighter grid for the report of ``modalink run``: the same certified reference, the direct
+#: Newmark runs at Δt, 2Δt, 4Δt (and the reference's own), the modal runs with 10 and 20 modes
+#: and static correction, and the reduced runs (add them here when the path exists). On the
+#: paper scene it costs about 20 direct runs at Δt, against 36 for the default grid.
+REPORT_GRID = CompareGrid(
+    modal_counts=(10, 20), static_correction=(True,), integrators=("newmark",)
+)
 
 
 @dataclass(frozen=True)
@@ -663,8 +673,8 @@ class Comparison:
             line = f"  {r.label:<42} {r.seconds:>8.3f} {r.max_rel_error:>10.2e} {ts:>10} {red:>10}"
             if r.path == "reduced":
                 line += (
-                    f"  offline {_num(r.offline_seconds, '.3f')} s, online "
-                    f"{_num(r.online_seconds, '.3f')} s, indicator {_num(r.error_indicator)}"
+                    f"  offline {_short(r.offline_seconds, '.3f')} s, online "
+                    f"{_short(r.online_seconds, '.3f')} s, indicator {_short(r.error_indicator)}"
                 )
             lines.append(line)
         for lvl in ERROR_LEVELS:
@@ -677,7 +687,7 @@ class Comparison:
         return "\n".join(lines)
 
 
-def _num(x: float | None, spec: str = ".2e") -> str:
+def _short(x: float | None, spec: str = ".2e") -> str:
     return "–" if x is None or not math.isfinite(x) else format(x, spec)
 
 
