@@ -204,10 +204,11 @@ class CompareGrid:
 
 #: A lighter grid for the report of ``modalink run``: the same certified reference, the direct
 #: Newmark runs at Δt, 2Δt, 4Δt (and the reference's own), the modal runs with 10 and 20 modes
-#: and static correction, and the reduced runs (add them here when the path exists). On the
-#: paper scene it costs about 20 direct runs at Δt, against 36 for the default grid.
+#: and static correction and with every mode (the report cites its round-off agreement), and
+#: the reduced runs (add them here when the path exists). On the paper scene it costs about 25
+#: direct runs at Δt, against 36 for the default grid.
 REPORT_GRID = CompareGrid(
-    modal_counts=(10, 20), static_correction=(True,), integrators=("newmark",)
+    modal_counts=(10, 20, "all"), static_correction=(True,), integrators=("newmark",)
 )
 
 
@@ -648,12 +649,16 @@ class Comparison:
     def to_text(self) -> str:
         """A short human summary: the reference, one line per run, the cheapest per level."""
         ref = self.reference
+        what = (
+            f"Richardson extrapolation of direct newmark dt = {ref.dt:g} s and {ref.check_dt:g} s"
+            if ref.estimate_method == "richardson"
+            else f"the finest direct newmark run, dt = {ref.dt:g} s"
+        )
         lines = [
             f"paths compared over {self.span_text()}, scene dt = {self.base_dt:g} s, "
             f"{len(self.runs)} runs, {self.seconds:.1f} s",
             f"  model: {self.assumptions}; damping: {self.damping}; start: {self.initial}",
-            f"  reference: Richardson extrapolation of direct newmark dt = {ref.dt:g} s and "
-            f"{ref.check_dt:g} s; estimated error {ref.error_estimate:.2e} of the peak "
+            f"  reference: {what}; estimated error {ref.error_estimate:.2e} of the peak "
             f"({ref.estimate_method}; observed order {ref.observed_order:.2f})",
         ]
         if ref.exact_vs_reference is not None:
@@ -968,8 +973,9 @@ def compare(
     if any(k == "all" for k in g.modal_counts) and len(set(g.static_correction)) > 1:
         notes.append("every mode: the static correction is void, run once without it")
     reduced_plan = [(o, f) for o in reduced for f in g.reduced_dt_factors]
-    most_ref = 1 + round(math.log2(g.max_reference_divisor))
-    total = most_ref + (0 if moving else 1) + len(direct_plan) + len(modal_plan)
+    ref_factors = {_key(2.0**-j) for j in range(1 + round(math.log2(g.max_reference_divisor)))}
+    own = [p for p in direct_plan if not (p[0] == "newmark" and _key(p[1]) in ref_factors)]
+    total = len(ref_factors) + (0 if moving else 1) + len(own) + len(modal_plan)
     total += len(reduced_plan)
     done = [0]
 
@@ -1016,10 +1022,13 @@ def compare(
         ctx = _Context(scene, ref, exact, cache, used, _revolutions(scene, ref), forces)
         runs: list[CompareRun] = []
         for integ_name, f in direct_plan:
-            if integ_name == "newmark" and _key(f) in cache:
-                runs.append(ctx.measure("direct", cache[_key(f)], f))
-                continue
             req = dataclasses.replace(span, integrator=integ_name, dt=base.dt * f)
+            if integ_name == "newmark":  # kept: the modal and reduced runs' same-Δt partner
+                try:
+                    runs.append(ctx.measure("direct", newmark_run(f), f))
+                except InputError:
+                    runs.append(ctx.run("direct", req, f))  # recorded as refused
+                continue
             runs.append(ctx.run("direct", req, f))
             tick()
         planned = {_key(f) for i, f in direct_plan if i == "newmark"}
@@ -1040,6 +1049,8 @@ def compare(
             req = dataclasses.replace(newmark, dt=base.dt * f, reduced=opts)
             runs.append(ctx.run("reduced", req, f, options=opts))
             tick()
+    if progress is not None and done[0] < total:
+        progress(total, total)  # the reference stopped before its finest step
     shared = [k for k in used if any(r.path == "direct" and _key(r.dt_factor) == k for r in runs)]
     if shared and reference.estimate_method == "conservative":
         notes.append(

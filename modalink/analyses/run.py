@@ -9,7 +9,7 @@ Stages, each only when its table is present in the scene:
 * ``[analysis.modes]`` — the certified modes at θ0;
 * ``[analysis.sweep]`` — frequencies per crank position (needs ``[mechanism]``);
 * ``[analysis.transient]`` — the time histories of every requested path; when both paths are
-  asked for, also their comparison over a grid of methods (:mod:`modalink.analyses.compare`)
+  asked for, also their comparison over a grid of methods (``compare.REPORT_GRID``)
   and the stability study of the integrators and of the scene at its Δt.
 """
 
@@ -24,7 +24,7 @@ from typing import Any
 
 from modalink.analyses import stability as stability_study
 from modalink.analyses._entry import require_scene
-from modalink.analyses.compare import Comparison, compare
+from modalink.analyses.compare import REPORT_GRID, Comparison, compare
 from modalink.analyses.modes import ModalAnalysis, modal_analysis
 from modalink.analyses.summary import ModelSummary, summarize
 from modalink.analyses.sweep import SweepResult, sweep
@@ -132,7 +132,7 @@ def run_analyses(scene: Scene, *, progress: Progress | None = None) -> RunResult
             for path in req.paths
         )
         if len(req.paths) == 2:
-            comparison = stage("compare", lambda: compare(scene))
+            comparison = stage("compare", lambda: compare(scene, grid=REPORT_GRID))
         stability = stage("stability", lambda: _stability(scene))
     return RunResult(
         scene=scene,
