@@ -202,13 +202,16 @@ class CompareGrid:
             )
 
 
-#: A lighter grid for the report of ``modalink run``: the same certified reference, the direct
-#: Newmark runs at Δt, 2Δt, 4Δt (and the reference's own), the modal runs with 10 and 20 modes
-#: and static correction and with every mode (the report cites its round-off agreement), and
-#: the reduced runs (add them here when the path exists). On the paper scene it costs about 25
-#: direct runs at Δt, against 36 for the default grid.
+#: A lighter grid for the report of ``modalink run``: the reference to Δt/4 only (on the paper
+#: scene it certifies 1e-2, estimate 1.4e-3, at half the reference's cost), the direct Newmark
+#: runs at Δt, 2Δt, 4Δt (and the reference's own), the modal runs with the scene's 20 modes and
+#: static correction and with every mode (the report cites its round-off agreement), and the
+#: reduced runs (add them here when the path exists). ``modalink compare`` runs the full grid.
 REPORT_GRID = CompareGrid(
-    modal_counts=(10, 20, "all"), static_correction=(True,), integrators=("newmark",)
+    modal_counts=(20, "all"),
+    static_correction=(True,),
+    integrators=("newmark",),
+    max_reference_divisor=4,
 )
 
 
