@@ -656,3 +656,23 @@ def test_force_errors(monkeypatch):
     assert "torque_error_estimate" in doc["reference"]
     assert all("torque_error" in r for r in doc["runs"])
     assert "## Forces: drive torque and peak stress" in compare_markdown(c)
+
+
+def test_cli_certify_and_divisor(capsys, tmp_path):
+    # modalink compare --certify / --reference-divisor reach the grid; bad values are refused
+    # by name with exit status 2 (docs/cli.md §2).
+    from modalink.cli.main import main
+
+    scene = tmp_path / "ramp.toml"
+    text = FROZEN.read_text().replace("gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, 0.0]")
+    scene.write_text(text.replace("duration = 0.2", "duration = 0.05"))
+    args = ["compare", str(scene), "--json", "--modes", "5", "--dt-factors", "1"]
+    assert main([*args, "--certify", "1e-3", "--reference-divisor", "4"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["reference"]["dt_divisor"] == 2  # runs at Δt, Δt/2, Δt/4: the pair Δt/2, Δt/4
+    assert len(doc["reference"]["runs"]) == 3
+    for bad in (["--certify", "1"], ["--reference-divisor", "6"]):
+        with pytest.raises(SystemExit) as info:
+            main([*args, *bad])
+        assert info.value.code == 2
+        assert f"argument {bad[0]}" in capsys.readouterr().err
