@@ -204,11 +204,11 @@ class CompareGrid:
 
 #: A lighter grid for the report of ``modalink run``: the reference to Δt/4 only (on the paper
 #: scene it certifies 1e-2, estimate 1.4e-3, at half the reference's cost), the direct Newmark
-#: runs at Δt, 2Δt, 4Δt (and the reference's own), the modal runs with the scene's 20 modes and
-#: static correction and with every mode (the report cites its round-off agreement), and the
-#: reduced runs (add them here when the path exists). ``modalink compare`` runs the full grid.
+#: runs at Δt, 2Δt, 4Δt (and the reference's own), the modal run with the scene's 20 modes and
+#: static correction, and the reduced runs (add them here when the path exists).
+#: ``modalink compare`` runs the full grid.
 REPORT_GRID = CompareGrid(
-    modal_counts=(20, "all"),
+    modal_counts=(20,),
     static_correction=(True,),
     integrators=("newmark",),
     max_reference_divisor=4,
