@@ -252,7 +252,7 @@ def _transient(result: RunResult, files: dict[str, Path]) -> str:
             + f"<p>Modal path ({m.modes} modes, static correction "
             f"{'on' if m.static_correction else 'off'}) against the direct path: max difference "
             f"{max(errs):.3e} of the peak. Both solve the same equations; with every mode they "
-            "agree to round-off (the compare table below).</p>"
+            "agree to round-off (a test checks it; <code>modalink compare</code> runs it).</p>"
         )
     rows = [
         [r.path, k, f"{v.min():.4e}", f"{v.max():.4e}"]
@@ -302,13 +302,26 @@ def _compare(result: RunResult, files: dict[str, Path]) -> str:
         return ""
     md = files.get("compare_md")
     rows = []
-    for level in (1e-1, 1e-2, 1e-3):
+    est = c.reference.error_estimate
+    for level in (1e-2, 1e-3, 1e-4):
         best = c.cheapest(level)
-        rows.append([f"{level:g}", best.label if best else "none certified",
-                     f"{best.seconds:.3f}" if best else ""])  # fmt: skip
+        if not c.reference.certified(level):
+            what = f"not certified (the reference is good to {est:.1e})"
+        else:
+            what = best.label if best else "no run of the grid"
+        rows.append([f"{level:g}", what, f"{best.seconds:.3f}" if best else ""])
     return (
-        '<h2 id="compare">Modal against direct: error against run time</h2>'
+        '<h2 id="compare">The paths against each other: error against run time</h2>'
         + _img(files["compare_png"].name, "Pareto plot of error against run time")
+        + "<p>Reference: direct Newmark, "
+        + (
+            f"the Richardson extrapolation of the runs at Δt = {c.reference.dt:g} s and "
+            f"{c.reference.check_dt:g} s"
+            if c.reference.estimate_method == "richardson"
+            else f"the run at Δt = {c.reference.check_dt:g} s"
+        )
+        + f"; its own estimated error is {est:.2e} of the peak, so levels at or below it are "
+        "not certified.</p>"
         + _table(["error level (of the peak)", "cheapest method", "seconds"], rows, left=2)
         + (
             f"<p>Full table: <code>{_e(md.name)}</code>, "
