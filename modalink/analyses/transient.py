@@ -55,7 +55,7 @@ from modalink.solvers.time.varying import (
     direct_varying,
     modal_varying,
 )
-from modalink.vocabulary import PATHS, PathName, frozen, json_float
+from modalink.vocabulary import PATHS, FloatArray, PathName, frozen, json_float
 
 __all__ = ["DampingModel", "SimulationResult", "damping_model", "integrator_from", "simulate"]
 
@@ -71,6 +71,23 @@ class DampingModel:
     beta: float = 0.0
     xi: float = 0.0
     description: str = "no damping"
+
+    def coefficients(self) -> tuple[float, float] | None:
+        """``(alpha, beta)`` of ``C = alpha M + beta K``; ``None`` without damping.
+
+        Raises
+        ------
+        InputError
+            For modal damping (it has no such coefficients).
+        """
+        if self.kind == "none":
+            return None
+        if self.kind == "rayleigh":
+            return (self.alpha, self.beta)
+        raise InputError(
+            f"damping: {self.description}: the reduced path needs Rayleigh damping "
+            "(rayleigh or ratios) or none; modal damping needs the full model's modes"
+        )
 
     def matrix(self, K: sp.csr_matrix, M: sp.csr_matrix) -> sp.csr_matrix | None:
         """C for the direct path (``None`` for the modal kind: it needs the modes)."""
@@ -386,6 +403,7 @@ def _simulate(
     assembly: Literal["parametric", "per-step"],
 ) -> SimulationResult:
     damping = damping_model(scene)
+    extras: dict[str, Any] = {}
     config0 = configure(scene, None)
     mats0 = config0.matrices()
     S, names = _selector(config0, mats0, req.outputs)
@@ -396,6 +414,11 @@ def _simulate(
             )
             exact = chosen == "modal" and req.modal.integration == "exact"
             integrator = "exact" if exact else req.integrator
+        elif chosen == "reduced":
+            (hist_t, hist_u, seconds, modes_used, params, timings), extras = _reduced_path(
+                scene, config0, mats0, req, damping, S, n_steps, start_kind
+            )
+            integrator = req.integrator
         else:
             hist_t, hist_u, seconds, modes_used, params, timings = _moving(
                 scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind, assembly
@@ -420,6 +443,7 @@ def _simulate(
         damping=damping.description,
         initial=start_kind,
         timings=timings,
+        **extras,
     )
 
 
@@ -494,10 +518,6 @@ def _moving(
             f"{scene.file}: analysis.transient.integrator: {req.integrator!r} is explicit and "
             "only conditionally stable, which the moving-mechanism stepper does not support; "
             "use 'newmark', 'hht' or 'generalized-alpha'"
-        )
-    if path == "reduced":
-        raise InputError(
-            f"{scene.file}: analysis.transient.paths: the reduced path is not built yet"
         )
     integrator = integrator_from(req)
     beta, gamma = integrator.beta, integrator.gamma
@@ -585,3 +605,140 @@ def _moving(
     timings["kinematics"] = kin_seconds[0]
     timings["matrices"] = timings.get("matrices", 0.0) - kin_seconds[0]
     return hist.t, hist.u, hist.seconds, modes_used, params, timings
+
+
+def _reduced_path(
+    scene: Scene,
+    config0: Configuration,
+    mats0: SystemMatrices,
+    req: TransientAnalysis,
+    damping: DampingModel,
+    S: sp.csr_matrix,
+    n_steps: int,
+    start_kind: str,
+) -> tuple[tuple[Any, Any, float, int, dict[str, Any], dict[str, float]], dict[str, Any]]:
+    """The reduced path of a mechanism (docs/theory.md §9): offline model, online r × r steps.
+
+    Returns the history tuple of :func:`_moving` and the result's reduced-path fields
+    (``basis``, ``online_seconds``, ``error_indicator``, ``warnings``).
+    """
+    from modalink.kinematics import MechanismSolver
+    from modalink.reduction import reduced_model
+    from modalink.reduction.indicator import (
+        BalanceState,
+        indicator_steps,
+        residual_displacement,
+    )
+
+    if req.integrator == "central-difference":
+        raise InputError(
+            f"{scene.file}: analysis.transient.integrator: {req.integrator!r} is explicit and "
+            "only conditionally stable, which the moving-mechanism stepper does not support; "
+            "use 'newmark', 'hht' or 'generalized-alpha'"
+        )
+    try:
+        rayleigh = damping.coefficients()
+    except InputError as exc:
+        raise InputError(f"{scene.file}: {exc}") from None
+    start = time.perf_counter()
+    model = parametric_model(scene)
+    rm = reduced_model(scene, req.reduced, model, rayleigh=rayleigh)
+    offline = time.perf_counter() - start
+    integrator = integrator_from(req)
+    beta, gamma = integrator.beta, integrator.gamma
+    alpha_m, alpha_f = integrator.alpha_m, integrator.alpha_f
+    kin = MechanismSolver(scene)
+    state0 = config0.kinematic_state
+    assert state0 is not None
+    states: list[Any] = [state0, state0]  # [previous step's, current]
+    kin_seconds = [0.0]
+
+    def system_at(t: float) -> StepMatrices:
+        t0 = time.perf_counter()
+        state = kin.at_time(t, states[-1])
+        states[0], states[1] = states[1], state
+        kin_seconds[0] += time.perf_counter() - t0
+        return rm.at(state, t)
+
+    V0 = rm.basis(state0)
+    r = V0.shape[1]
+    m0 = rm.at(state0, 0.0)
+    q0 = np.zeros(r) if start_kind == "rest" else _dense_or_sparse_solve(m0.K, m0.R)
+    v0 = np.zeros(r)
+    rhs = m0.R - m0.K @ q0
+    a0 = _dense_or_sparse_solve(m0.M, rhs)
+    # a basis that turns with the configuration has a transfer (Craig–Bampton); the cycle
+    # basis has none
+    varying = rm.transfer(state0, state0) is not None
+    S_dense = S.toarray()
+    # the indicator at sampled steps, from the full model at the reduced states (and the
+    # outputs S V(θ) q when the basis turns with the configuration)
+    sampled = indicator_steps(n_steps)
+    worst = np.zeros(S.shape[0])
+    outputs: list[FloatArray] = []
+    last: list[Any] = [None]
+    ind_seconds = [0.0]
+
+    def end(state: Any, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> Any:
+        V = rm.basis(state)
+        return BalanceState(model.at(state, t), V @ q, V @ qd, V @ qdd)
+
+    def observe(step: int, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> None:
+        state = states[1] if step else state0
+        if varying:
+            outputs.append(S_dense @ (rm.basis(state) @ q))
+        prev = last[0]
+        last[0] = (state, t, q, qd, qdd)
+        if step in sampled and prev is not None:
+            t0 = time.perf_counter()
+            new = end(state, t, q, qd, qdd)
+            old = end(*prev) if (alpha_f or alpha_m) else None
+            e = residual_displacement(new, old, alpha_m, alpha_f, rayleigh)
+            np.maximum(worst, np.abs(S_dense @ e), out=worst)
+            ind_seconds[0] += time.perf_counter() - t0
+
+    transfer = None
+    if varying:
+
+        def transfer(step: int, t: float) -> FloatArray | None:
+            return rm.transfer(states[0], states[1])
+
+    hist = direct_varying(
+        system_at, q0, v0, a0, req.dt, n_steps, S_dense @ V0, beta, gamma,
+        alpha_m=alpha_m, alpha_f=alpha_f, r0=m0.R, observe=observe, transfer=transfer,
+    )  # fmt: skip
+    u = np.array(outputs) if varying else hist.u
+    peak = np.abs(u).max(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(peak > 0.0, worst / peak, np.where(worst > 0.0, np.inf, 0.0))
+    indicator = float(rel.max()) if rel.size else 0.0
+    warnings: list[str] = []
+    tol = req.reduced.indicator_tolerance
+    if not indicator <= tol:
+        warnings.append(
+            f"{scene.file}: the reduced path's error indicator {indicator:.3g} exceeds "
+            f"analysis.transient.reduced.indicator_tolerance = {tol:g}: the basis "
+            f"({rm.method}, size {rm.size}) does not represent this response to that accuracy"
+        )
+    timings = dict(hist.timings)
+    timings["kinematics"] = kin_seconds[0]
+    timings["matrices"] = timings.get("matrices", 0.0) - kin_seconds[0]
+    timings["indicator"] = ind_seconds[0]
+    timings["offline"] = offline
+    basis = dict(rm.describe())
+    basis["offline_seconds"] = offline
+    extras: dict[str, Any] = {
+        "basis": basis,
+        "online_seconds": hist.seconds,
+        "error_indicator": indicator,
+        "warnings": tuple(warnings),
+    }
+    params = dict(integrator.parameters())
+    history = (hist.t, u, offline + hist.seconds, 0, params, timings)
+    return history, extras
+
+
+def _dense_or_sparse_solve(A: Any, b: NDArray[np.float64]) -> NDArray[np.float64]:
+    if isinstance(A, np.ndarray):
+        return np.asarray(np.linalg.solve(A, b))
+    return np.asarray(spla.splu(sp.csc_matrix(A)).solve(b))

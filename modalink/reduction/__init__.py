@@ -14,32 +14,40 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+from modalink.exceptions import InputError
 from modalink.vocabulary import FloatArray
 
 if TYPE_CHECKING:
+    from modalink.assembly.parametric import ParametricModel
     from modalink.kinematics import KinematicState
+    from modalink.scene.types import ReducedOptions, Scene
     from modalink.solvers.time.varying import StepMatrices
 
-__all__ = ["ReducedModel"]
+__all__ = ["ReducedModel", "reduced_model"]
 
 
 @runtime_checkable
 class ReducedModel(Protocol):
     """What the reduced path needs of a reduced-order model.
 
-    Attributes
-    ----------
-    method
-        ``"cycle-basis"`` or ``"craig-bampton"``.
-    size
-        The number r of generalized coordinates.
-    offline_seconds
-        Wall time spent building the model.
+    ``method``, ``size`` and ``offline_seconds`` are read-only (a frozen dataclass's fields
+    satisfy them).
     """
 
-    method: str
-    size: int
-    offline_seconds: float
+    @property
+    def method(self) -> str:
+        """``"cycle-basis"`` or ``"craig-bampton"``."""
+        ...
+
+    @property
+    def size(self) -> int:
+        """The number r of generalized coordinates."""
+        ...
+
+    @property
+    def offline_seconds(self) -> float:
+        """Wall time spent building the model."""
+        ...
 
     def at(self, state: KinematicState, t: float = 0.0) -> StepMatrices:
         """The projected equations ``Vᵀ K V``, ``Vᵀ M V``, ``Vᵀ C V`` (dense r × r) and ``Vᵀ R``."""
@@ -59,3 +67,54 @@ class ReducedModel(Protocol):
     def describe(self) -> dict[str, Any]:
         """The JSON ``basis`` document: at least ``method``, ``size`` and ``offline_seconds``."""
         ...
+
+
+def reduced_model(
+    scene: Scene,
+    options: ReducedOptions,
+    model: ParametricModel,
+    *,
+    rayleigh: tuple[float, float] | None = None,
+) -> ReducedModel:
+    """Build the reduced model that ``options.method`` names (offline).
+
+    Parameters
+    ----------
+    scene
+        A mechanism scene.
+    options
+        ``[analysis.transient] reduced``.
+    model
+        The scene's parametrised model.
+    rayleigh
+        ``(alpha, beta)`` of the Rayleigh damping actually used (the transient's fitted
+        coefficients); default: the scene's own.
+
+    Returns
+    -------
+    ReducedModel
+
+    Raises
+    ------
+    InputError
+        An unknown method, or a method that is not available.
+    """
+    if options.method == "cycle-basis":
+        from modalink.reduction.cycle import cycle_basis_model
+
+        return cycle_basis_model(scene, options, model, rayleigh=rayleigh)
+    if options.method == "craig-bampton":
+        try:
+            from modalink.reduction.craig_bampton import (  # type: ignore[import-not-found,unused-ignore]
+                craig_bampton_model,
+            )
+        except ImportError:
+            raise InputError(
+                f"{scene.file}: analysis.transient.reduced.method: craig-bampton is not built yet"
+            ) from None
+        built: ReducedModel = craig_bampton_model(scene, options, model)
+        return built
+    raise InputError(
+        f"{scene.file}: analysis.transient.reduced.method: expected 'cycle-basis' or "
+        f"'craig-bampton', got {options.method!r}"
+    )
