@@ -8,8 +8,9 @@ Stages, each only when its table is present in the scene:
 
 * ``[analysis.modes]`` — the certified modes at θ0;
 * ``[analysis.sweep]`` — frequencies per crank position (needs ``[mechanism]``);
-* ``[analysis.transient]`` — the time histories of every requested path; when both paths are
-  asked for, also their comparison over a grid of methods (:mod:`modalink.analyses.compare`)
+* ``[analysis.transient]`` — the time histories of every requested path (``direct``,
+  ``modal``, ``reduced``); when the direct and the modal path are asked for, also their
+  comparison over a grid of methods (:mod:`modalink.analyses.compare`)
   and the stability study of the integrators and of the scene at its Δt.
 """
 
@@ -131,7 +132,7 @@ def run_analyses(scene: Scene, *, progress: Progress | None = None) -> RunResult
             stage(f"transient ({path})", functools.partial(simulate, scene, path))
             for path in req.paths
         )
-        if len(req.paths) == 2:
+        if "direct" in req.paths and "modal" in req.paths:
             comparison = stage("compare", lambda: compare(scene))
         stability = stage("stability", lambda: _stability(scene))
     return RunResult(

@@ -250,6 +250,16 @@ class SimulationResult:
             f"{len(self.time) - 1} steps to t = {self.time[-1]:.6g} s, {self.seconds:.2f} s"
             + (f", {self.modes} modes" if self.path == "modal" else ""),
             f"  model: {self.assumptions}; damping: {self.damping}; start: {self.initial}",
+        ]
+        if self.basis is not None:
+            lines.append(
+                f"  basis: {self.basis.get('method')}, size {self.basis.get('size')}; offline "
+                f"{float(self.basis.get('offline_seconds', 0.0)):.2f} s, online "
+                f"{self.online_seconds or 0.0:.2f} s; error indicator "
+                f"{self.error_indicator if self.error_indicator is not None else math.nan:.3g}"
+            )
+        lines += [f"  warning: {w}" for w in self.warnings]
+        lines += [
             f"  {'output':>10}  {'min':>13}  {'max':>13}  {'final':>13}",
         ]
         for key, values in self.series.items():

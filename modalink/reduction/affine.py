@@ -46,6 +46,10 @@ __all__ = ["AffineProjection", "project_affine"]
 
 #: load scalars per body: R_bᵀ ĝ_b (3), R_bᵀ B_b (9), −R_bᵀ α_b (3)
 _NZ = 15
+#: relative size below which a singular value of the sampled matrix coefficients is round-off
+#: (the entries of R_b ⊗ R_b are O(1), computed to ~1e-16), and the largest residual
+#: ``|c − P Pᵀ c|`` (relative) at which a position uses the compressed terms
+_COMPRESSION_TOL = 1e-13
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,23 +74,54 @@ class AffineProjection:
         """The matrix coefficients ``(R_b ⊗ R_b, 1)`` and the load coefficients at a position."""
         return coefficients(self._d, state, t)
 
+    def compressed(self, samples: FloatArray) -> AffineProjection:
+        """The same sums over an orthonormal basis of the matrix coefficients' span.
+
+        The coefficients ``R_b ⊗ R_b`` of a body span far fewer than 81 functions of the
+        motion (5 for a rotation about a fixed axis: 1, cos φ, sin φ, cos 2φ, sin 2φ; at most
+        35 for any rotation, the matrix entries of the irreducible parts 1 ⊕ 3 ⊕ 5 of
+        ``R ⊗ R``). From coefficient vectors ``samples`` ``(s, terms)`` of positions over the
+        cycle, the singular vectors ``P`` above :data:`_COMPRESSION_TOL` of the largest give
+        ``c = P Pᵀ c`` and the terms ``Pᵀ A``: fewer, smaller sums per position. The online
+        evaluation checks ``|c − P Pᵀ c|`` at every position (cheap) and uses the uncompressed
+        terms wherever it exceeds the tolerance, so the compression never changes a result
+        beyond round-off. No compression when the span is not resolved by the samples
+        (numerical rank above half of them).
+        """
+        d = self._d
+        _, sv, Wt = np.linalg.svd(np.asarray(samples, dtype=float), full_matrices=False)
+        rank = int(np.count_nonzero(sv > _COMPRESSION_TOL * sv[0])) if sv.size else 0
+        if rank == 0 or 2 * rank > samples.shape[0] or rank >= samples.shape[1]:
+            return self
+        P = np.ascontiguousarray(Wt[:rank].T)
+        data = dict(d)
+        data["c_basis"] = P
+        data["km_terms_c"] = np.ascontiguousarray(P.T @ d["km_terms"])
+        return AffineProjection(size=self.size, n_terms=self.n_terms, _d=data)
+
     def at(
         self, state: KinematicState, t: float = 0.0
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(Vᵀ K V, Vᵀ M V, Vᵀ R)`` at the position of ``state`` (nodal loads at ``t``)."""
         d = self._d
-        c_mat, c_load = self.coefficients(state, t)
+        rot = _rotations(state, d["names"])
+        kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(rot.shape[0], 81)
+        c_mat, c_load = _coefficients(d, state, t, rot, kron)
         r = self.size
-        K = (c_mat @ d["k_terms"]).reshape(r, r)
-        M = (c_mat @ d["m_terms"]).reshape(r, r)
+        P = d.get("c_basis")
+        a = None if P is None else P.T @ c_mat
+        if a is not None and np.abs(c_mat - P @ a).max() <= _COMPRESSION_TOL * np.abs(c_mat).max():
+            km = a @ d["km_terms_c"]
+        else:
+            km = c_mat @ d["km_terms"]
+        K = km[: r * r].reshape(r, r)
+        M = km[r * r :].reshape(r, r)
         R = d["r_terms"] @ c_load
         var = d["var"]
         if var is not None or d["t_mov"] is not None:
-            rot = _rotations(state, d["names"])
             t_vals = d["t0_sel"] + (d["t_lin_sel"] @ _motion_scalars(d, state, rot))
         if var is not None:
-            kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(rot.shape[0], 9, 9)
-            sel = kron[var["body"], :, var["col"]]
+            sel = kron.reshape(-1, 9, 9)[var["body"], :, var["col"]]
             kval = np.einsum("vi,vi->v", var["k_rows"], sel)
             mval = np.einsum("vi,vi->v", var["m_rows"], sel) + var["m_const"]
             w = 0.5 * t_vals[var["t1"]] * t_vals[var["t2"]]
@@ -112,6 +147,12 @@ def coefficients(
     """
     rot = _rotations(state, d["names"])
     kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(rot.shape[0], 81)
+    return _coefficients(d, state, t, rot, kron)
+
+
+def _coefficients(
+    d: dict[str, Any], state: KinematicState, t: float, rot: FloatArray, kron: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     c_mat = np.concatenate([kron[d["moving_groups"]].ravel(), [1.0]])
     nb = d["n_bodies"]
     z = np.zeros((nb + 1, _NZ))
@@ -283,8 +324,7 @@ def project_affine(model: ParametricModel, V: FloatArray) -> AffineProjection:
     data: dict[str, Any] = scalar_data(model)
     data.update(
         {
-            "k_terms": np.asarray(k_terms),
-            "m_terms": np.asarray(m_terms),
+            "km_terms": np.hstack([np.asarray(k_terms), np.asarray(m_terms)]),
             "r_terms": r_terms,
             "var": var,
             "t_mov": t_mov,

@@ -12,10 +12,9 @@ Offline (docs/theory.md §9.1), at ``samples`` crank positions over a revolution
   position.
 
 The snapshots ``X`` are combined by a POD in the inner product of the reference mass
-``M̄ = M(θ0)``: the eigen-decomposition of ``Xᵀ M̄ X = Z Σ² Zᵀ`` (method of snapshots; the
-singular values of ``Lᵀ X`` for ``M̄ = L Lᵀ``), ``V = X Z Σ⁻¹`` for the leading ``r``, then
-M̄-orthonormalized once more. Singular values below ``√ε`` of the largest are not resolved by
-this route and are never kept. Online the model is the projected affine sum of
+``M̄ = M(θ0)``: the singular values of ``Lᵀ X`` for ``M̄ = L Lᵀ``, computed from a QR of ``X``
+(:func:`_pod`), and ``V`` the leading ``r`` left singular vectors mapped back (M̄-orthonormal).
+Online the model is the projected affine sum of
 :mod:`modalink.reduction.affine`: ``Vᵀ K(θ) V`` etc. as r × r sums. ``size = "all"`` is the
 parametrised model itself (``V = I``), so the reduced path then solves the direct path's
 equations.
@@ -55,9 +54,13 @@ __all__ = ["MODES_PER_SAMPLE", "CycleBasisModel", "FullModel", "cycle_basis_mode
 #: modes per sampled position (the lowest; the KED response lives in the low modes and the
 #: load responses, and the POD keeps what they share)
 MODES_PER_SAMPLE = 16
-#: singular values below this fraction of the largest are beyond the method of snapshots
-#: (it squares them: √ε of the largest is its resolution)
-_POD_FLOOR = 1e-7
+#: positions over a revolution whose matrix coefficients find their span (the compression of
+#: :meth:`~modalink.reduction.affine.AffineProjection.compressed`; 5 functions a body turning
+#: about a fixed axis, at most 35 for any rotation)
+COEFFICIENT_SAMPLES = 72
+#: singular values below this fraction of the largest are round-off of the snapshots (their
+#: solves and the QR carry ~1e-14 relative; 1e-11 leaves a margin) and are never kept
+_POD_FLOOR = 1e-11
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,7 +218,7 @@ def cycle_basis_model(
     X, samples = _snapshots(scene, options, model)
     M0 = _reference_mass(scene, model)
     V, sigma, note = _pod(X, M0, options, scene.file)
-    projection = project_affine(model, V)
+    projection = project_affine(model, V).compressed(_coefficient_samples(scene, model))
     return CycleBasisModel(
         method="cycle-basis",
         size=V.shape[1],
@@ -321,6 +324,22 @@ def _snapshots(
     return np.hstack(columns), samples
 
 
+def _coefficient_samples(scene: Scene, model: ParametricModel) -> FloatArray:
+    """The matrix coefficients at :data:`COEFFICIENT_SAMPLES` positions over a revolution."""
+    from modalink.kinematics import MechanismSolver
+
+    assert scene.mechanism is not None
+    theta0 = scene.mechanism.drive.theta0
+    solver = MechanismSolver(scene)
+    scalars = scalar_data(model)
+    rows = []
+    state = None
+    for k in range(COEFFICIENT_SAMPLES):
+        state = solver.solve(theta0 + 2.0 * math.pi * k / COEFFICIENT_SAMPLES, state)
+        rows.append(coefficients(scalars, state, 0.0)[0])
+    return np.array(rows)
+
+
 def _rot(state: KinematicState, nb: int) -> FloatArray:
     rot = np.empty((nb + 1, 3, 3))
     rot[:nb] = state.rotations
@@ -331,16 +350,26 @@ def _rot(state: KinematicState, nb: int) -> FloatArray:
 def _pod(
     X: FloatArray, M0: sp.csr_matrix, options: ReducedOptions, file: str
 ) -> tuple[FloatArray, FloatArray, tuple[str, ...]]:
-    """The M̄-weighted POD of the snapshots: basis, relative singular values, notes."""
-    MX = np.asarray(M0 @ X)
-    G = X.T @ MX
-    G = 0.5 * (G + G.T)
-    lam, Z = np.linalg.eigh(G)
-    lam, Z = lam[::-1], Z[:, ::-1]
-    top = float(lam[0])
+    """The M̄-weighted POD of the snapshots: basis, relative singular values, notes.
+
+    ``X = Q R`` (Householder), ``Qᵀ M̄ Q = Cᵀ C`` (Cholesky): the singular values of
+    ``Lᵀ X`` are those of ``C R``, whose SVD ``U Σ Wᵀ`` gives ``V = Q C⁻¹ U`` (M̄-orthonormal),
+    without forming ``Xᵀ M̄ X`` (which would square the singular values).
+    """
+    Q, Rq = np.linalg.qr(X, mode="reduced")
+    G = Q.T @ np.asarray(M0 @ Q)
+    try:
+        C = sla.cholesky(0.5 * (G + G.T), lower=False)
+    except np.linalg.LinAlgError:
+        raise InputError(
+            f"{file}: analysis.transient.reduced: the reference mass M(theta0) is singular on "
+            "the snapshots (massless DOFs); the cycle basis needs a positive definite mass"
+        ) from None
+    U, sv, _ = np.linalg.svd(C @ Rq, full_matrices=False)
+    top = float(sv[0]) if sv.size else 0.0
     if not (top > 0.0 and math.isfinite(top)):
         raise NumericalError(f"{file}: the cycle-basis snapshots have no mass-weighted content")
-    sigma = np.sqrt(np.maximum(lam, 0.0) / top)
+    sigma = sv / top
     resolved = int(np.count_nonzero(sigma > _POD_FLOOR))
     notes: tuple[str, ...] = ()
     if options.size is None:
@@ -354,9 +383,5 @@ def _pod(
                 f"cycle-basis snapshots resolve {resolved} (singular values above "
                 f'{_POD_FLOOR:g} of the largest); use size <= {resolved} or size = "all"'
             )
-    V = X @ (Z[:, :r] / np.sqrt(lam[:r]))
-    # one more M̄-orthonormalization (the method of snapshots loses orthogonality as σ falls)
-    gram = V.T @ np.asarray(M0 @ V)
-    L = sla.cholesky(0.5 * (gram + gram.T), lower=True)
-    V = sla.solve_triangular(L, V.T, lower=True).T
+    V = Q @ sla.solve_triangular(C, U[:, :r], lower=False)
     return np.ascontiguousarray(V), sigma[:resolved], notes

@@ -14,7 +14,7 @@ from modalink.analyses.run import RunResult
 from modalink.assembly.configuration import configure
 from modalink.reports.files import staged_folder, write_text
 from modalink.reports.sweep import write_sweep
-from modalink.reports.transient import plot_histories, write_simulation
+from modalink.reports.transient import plot_histories, reduced_paragraph, write_simulation
 from modalink.scene.types import Scene
 
 __all__ = ["SECTIONS", "write_report"]
@@ -206,8 +206,9 @@ def _transient(result: RunResult, files: dict[str, Path]) -> str:
         + f"<p>{_e(first.path)} path: {len(first.time) - 1} steps of Δt = {first.dt:g} s; "
         f"damping: {_e(first.damping)}; initial state: {_e(first.initial)}.</p>"
     )
-    if len(result.transients) == 2:
-        d, m = result.transients
+    by_path = {r.path: r for r in result.transients}
+    if "direct" in by_path and "modal" in by_path:
+        d, m = by_path["direct"], by_path["modal"]
         errs = [
             float(np.abs(m.series[k] - d.series[k]).max() / max(np.abs(d.series[k]).max(), 1e-300))
             for k in d.series
@@ -219,6 +220,8 @@ def _transient(result: RunResult, files: dict[str, Path]) -> str:
             f"{max(errs):.3e} of the peak. Both solve the same equations; with every mode they "
             "agree to round-off (the compare table below).</p>"
         )
+    if "reduced" in by_path:
+        parts.append(reduced_paragraph(by_path["reduced"], by_path.get("direct")))
     rows = [
         [r.path, k, f"{v.min():.4e}", f"{v.max():.4e}"]
         for r in result.transients
@@ -312,9 +315,10 @@ def _write_files(scene: Scene, result: RunResult, out_dir: Path) -> dict[str, Pa
     for r in result.transients:
         for k, p in write_simulation(r, out_dir, title=scene.title, omega=omega).items():
             files[f"simulate_{r.path}_{k}"] = p
-    if len(result.transients) == 2:
+    if {"direct", "modal"} <= {r.path for r in result.transients}:
+        pair = [r for r in result.transients if r.path in ("direct", "modal")]
         files["overlay_png"] = plot_histories(
-            list(result.transients), out_dir / "overlay.png",
+            pair, out_dir / "overlay.png",
             title="Modal (dashed) against direct (solid) path", omega=omega,
         )  # fmt: skip
     if result.comparison is not None:

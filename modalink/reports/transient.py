@@ -6,6 +6,7 @@ For the paper scene the plot is the reproduction of the paper's Fig. 2: the elas
 
 from __future__ import annotations
 
+import html
 import io
 from pathlib import Path
 
@@ -14,7 +15,7 @@ import numpy as np
 from modalink.analyses.transient import SimulationResult
 from modalink.reports.files import atomic_path, write_bytes, write_json, write_text
 
-__all__ = ["plot_histories", "write_simulation"]
+__all__ = ["plot_histories", "reduced_paragraph", "write_simulation"]
 
 
 def _csv(result: SimulationResult) -> str:
@@ -102,3 +103,32 @@ def write_simulation(
         "json": write_json(out / f"{stem}.json", result.to_json()),
         "png": plot_histories([result], out / f"{stem}.png", title, omega),
     }
+
+
+def reduced_paragraph(reduced: SimulationResult, direct: SimulationResult | None) -> str:
+    """The report's paragraph on the reduced path: basis, costs, indicator, true error.
+
+    The true reduction error (against the direct path of the same run, same Δt) is shown
+    beside the indicator when the direct path ran too.
+    """
+    basis = reduced.basis or {}
+    text = (
+        f"<p>Reduced path: {html.escape(str(basis.get('method', '')))} basis of size "
+        f"{basis.get('size')}, offline {float(basis.get('offline_seconds', 0.0)):.2f} s, "
+        f"online {reduced.online_seconds or 0.0:.2f} s; error indicator "
+        f"{reduced.error_indicator if reduced.error_indicator is not None else float('nan'):.3g}"
+        " (the full equations' residual at the reduced solution as a displacement, relative to "
+        "the peak)"
+    )
+    if direct is not None and direct.dt == reduced.dt:
+        errs = [
+            float(np.abs(reduced.series[k] - v).max() / max(float(np.abs(v).max()), 1e-300))
+            for k, v in direct.series.items()
+            if k in reduced.series
+        ]
+        if errs:
+            text += f"; true reduction error against the direct path {max(errs):.3g}"
+    text += ".</p>"
+    for w in reduced.warnings:
+        text += f"<p><strong>Warning:</strong> {html.escape(w)}</p>"
+    return text
