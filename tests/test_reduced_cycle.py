@@ -267,3 +267,25 @@ def test_cli_simulate_reduced_json(tmp_path, capsys):
     assert "reduced path" in text
     assert "basis: cycle-basis, size 20" in text
     assert "warning:" in text
+
+
+def test_compressed_coefficients_change_nothing(paper):
+    """The sums over the span of the sampled coefficients equal the full sums (planar: used)."""
+    from modalink.reduction.cycle import _cycle_states
+
+    model = parametric_model(paper)
+    rng = np.random.default_rng(5)
+    V = np.linalg.qr(rng.standard_normal((model.n, 30)))[0]
+    full = project_affine(model, V)
+    small = full.compressed(_cycle_states(paper))
+    # the paper linkage is planar (5 moving bodies turning about y): R_b ⊗ R_b spans at most
+    # 5 functions per body and the constant, and the hinge-correction values (fixed axes) are
+    # linear in them, so the span has at most 26 dimensions (measured 14)
+    assert small._d.get("c_basis") is not None
+    assert small._d["c_basis"].shape[1] <= 5 * 5 + 1
+    solver = MechanismSolver(paper)
+    state = None
+    for theta in rng.uniform(0.0, 2.0 * np.pi, 20):
+        state = solver.solve(float(theta), state)
+        for a, b in zip(small.at(state), full.at(state), strict=True):
+            assert np.abs(a - b).max() <= AFFINE_TOL * np.abs(b).max()

@@ -74,14 +74,15 @@ class AffineProjection:
         """The matrix coefficients ``(R_b ⊗ R_b, 1)`` and the load coefficients at a position."""
         return coefficients(self._d, state, t)
 
-    def compressed(self, samples: FloatArray) -> AffineProjection:
+    def compressed(self, states: list[KinematicState]) -> AffineProjection:
         """The same sums over an orthonormal basis of the matrix coefficients' span.
 
         The coefficients ``R_b ⊗ R_b`` of a body span far fewer than 81 functions of the
         motion (5 for a rotation about a fixed axis: 1, cos φ, sin φ, cos 2φ, sin 2φ; at most
         35 for any rotation, the matrix entries of the irreducible parts 1 ⊕ 3 ⊕ 5 of
-        ``R ⊗ R``). From coefficient vectors ``samples`` ``(s, terms)`` of positions over the
-        cycle, the singular vectors ``P`` above :data:`_COMPRESSION_TOL` of the largest give
+        ``R ⊗ R``), and so do the values of the moving-T correction. From the coefficient
+        vectors of ``states`` over the cycle (each entry scaled by its largest magnitude),
+        the singular vectors ``P`` above :data:`_COMPRESSION_TOL` of the largest give
         ``c = P Pᵀ c`` and the terms ``Pᵀ A``: fewer, smaller sums per position. The online
         evaluation checks ``|c − P Pᵀ c|`` at every position (cheap) and uses the uncompressed
         terms wherever it exceeds the tolerance, so the compression never changes a result
@@ -89,14 +90,26 @@ class AffineProjection:
         (numerical rank above half of them).
         """
         d = self._d
-        _, sv, Wt = np.linalg.svd(np.asarray(samples, dtype=float), full_matrices=False)
+        samples = np.array([_extended(d, st) for st in states])
+        if samples.size == 0:
+            return self
+        # one scale per kind (the O(1) coefficients, the dk values, the dm values): scaling
+        # each entry alone would blow the round-off of entries that vanish up to O(1)
+        n_c = samples.shape[1] - (0 if d["var"] is None else 2 * d["var"]["agg"].shape[0])
+        n_u = (samples.shape[1] - n_c) // 2
+        scale = np.ones(samples.shape[1])
+        for lo, hi in ((0, n_c), (n_c, n_c + n_u), (n_c + n_u, n_c + 2 * n_u)):
+            top = float(np.abs(samples[:, lo:hi]).max()) if hi > lo else 0.0
+            scale[lo:hi] = top if top > 0.0 else 1.0
+        _, sv, Wt = np.linalg.svd(samples / scale, full_matrices=False)
         rank = int(np.count_nonzero(sv > _COMPRESSION_TOL * sv[0])) if sv.size else 0
         if rank == 0 or 2 * rank > samples.shape[0] or rank >= samples.shape[1]:
             return self
         P = np.ascontiguousarray(Wt[:rank].T)
         data = dict(d)
         data["c_basis"] = P
-        data["km_terms_c"] = np.ascontiguousarray(P.T @ d["km_terms"])
+        data["c_scale"] = scale
+        data["km_terms_c"] = np.ascontiguousarray(P.T @ (scale[:, None] * d["km_terms"]))
         return AffineProjection(size=self.size, n_terms=self.n_terms, _d=data)
 
     def at(
@@ -108,32 +121,27 @@ class AffineProjection:
         kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(rot.shape[0], 81)
         c_mat, c_load = _coefficients(d, state, t, rot, kron)
         r = self.size
+        var = d["var"]
+        t_vals = None
+        if var is not None or d["t_mov"] is not None:
+            t_vals = d["t0_sel"] + (d["t_lin_sel"] @ _motion_scalars(d, state, rot))
+        e = c_mat if var is None else np.concatenate([c_mat, _pair_values(var, kron, t_vals)])
         P = d.get("c_basis")
-        a = None if P is None else P.T @ c_mat
-        if a is not None and np.abs(c_mat - P @ a).max() <= _COMPRESSION_TOL * np.abs(c_mat).max():
-            km = a @ d["km_terms_c"]
-        else:
-            km = c_mat @ d["km_terms"]
+        km = None
+        if P is not None:
+            es = e / d["c_scale"]
+            a = P.T @ es
+            if np.abs(es - P @ a).max() <= _COMPRESSION_TOL:
+                km = a @ d["km_terms_c"]
+        if km is None:
+            km = e @ d["km_terms"]
         K = km[: r * r].reshape(r, r)
         M = km[r * r :].reshape(r, r)
         R = d["r_terms"] @ c_load
-        var = d["var"]
-        if var is not None or d["t_mov"] is not None:
-            t_vals = d["t0_sel"] + (d["t_lin_sel"] @ _motion_scalars(d, state, rot))
-        if var is not None:
-            sel = kron.reshape(-1, 9, 9)[var["body"], :, var["col"]]
-            kval = np.einsum("vi,vi->v", var["k_rows"], sel)
-            mval = np.einsum("vi,vi->v", var["m_rows"], sel) + var["m_const"]
-            w = 0.5 * t_vals[var["t1"]] * t_vals[var["t2"]]
-            n_u = var["v_rows"].shape[0]
-            dk = np.bincount(var["pair"], w * kval, minlength=n_u)
-            dm = np.bincount(var["pair"], w * mval, minlength=n_u)
-            vr, vc = var["v_rows"], var["v_cols"]
-            K = K + vr.T @ (dk[:, None] * vc)
-            M = M + vr.T @ (dm[:, None] * vc)
         if d["t_mov"] is not None:
             mov = d["t_mov"]
             raw = mov["y_rows"] @ c_load
+            assert t_vals is not None
             R = R + mov["v_cols"].T @ (t_vals[mov["t_idx"]] * raw)
         return K, M, np.asarray(R, dtype=float)
 
@@ -170,6 +178,28 @@ def _coefficients(
     c_load = np.einsum("bp,bk->bpk", rot.reshape(nb + 1, 9), z).ravel()
     f = [float(fn(t)) for fn in d["load_fns"]]
     return c_mat, np.concatenate([c_load, f])
+
+
+def _pair_values(var: dict[str, Any], kron: FloatArray, t_vals: Any) -> FloatArray:
+    """The values ``(dk, dm)`` on the DOF pairs of the triples with a moving T entry."""
+    vals = var["src"] @ kron.ravel()
+    n_var = var["n_var"]
+    w = 0.5 * t_vals[var["t1"]] * t_vals[var["t2"]]
+    dk = var["agg"] @ (w * vals[:n_var])
+    dm = var["agg"] @ (w * (vals[n_var:] + var["m_const"]))
+    return np.concatenate([dk, dm])
+
+
+def _extended(d: dict[str, Any], state: KinematicState) -> FloatArray:
+    """The matrix coefficients and the pair values of a position (what ``km_terms`` weighs)."""
+    rot = _rotations(state, d["names"])
+    kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(rot.shape[0], 81)
+    c_mat, _ = _coefficients(d, state, 0.0, rot, kron)
+    var = d["var"]
+    if var is None:
+        return c_mat
+    t_vals = d["t0_sel"] + (d["t_lin_sel"] @ _motion_scalars(d, state, rot))
+    return np.concatenate([c_mat, _pair_values(var, kron, t_vals)])
 
 
 def _rotations(state: KinematicState, names: tuple[str, ...]) -> FloatArray:
@@ -294,17 +324,28 @@ def project_affine(model: ParametricModel, V: FloatArray) -> AffineProjection:
         )
         rows_all = np.repeat(np.arange(n), np.diff(pattern.indptr))
         uniq, pair = np.unique(out, return_inverse=True)
+        n_var = src.size
+        body_v = np.where(blk, body, nb)
+        col_v = np.where(blk, local % 9, 0)
+        # kron.ravel() index of (body, i, col) for each triple's 9 entries i
+        kidx = body_v[:, None] * 81 + np.arange(9)[None, :] * 9 + col_v[:, None]
+        vrow = np.repeat(np.arange(n_var), 9)
+        src_k = sp.csr_matrix((k_rows.ravel(), (vrow, kidx.ravel())), shape=(n_var, 81 * (nb + 1)))
+        src_m = sp.csr_matrix((m_rows.ravel(), (vrow, kidx.ravel())), shape=(n_var, 81 * (nb + 1)))
+        n_u = uniq.size
+        agg = sp.csr_matrix((np.ones(n_var), (pair.ravel(), np.arange(n_var))), shape=(n_u, n_var))
+        vr, vc = V[rows_all[uniq]], V[pattern.indices[uniq]]
+        outer = np.einsum("ui,uj->uij", vr, vc).reshape(n_u, r * r)
+        zeros = np.zeros_like(outer)
         var = {
-            "body": np.where(blk, body, nb),
-            "col": np.where(blk, local % 9, 0),
-            "k_rows": k_rows,
-            "m_rows": m_rows,
+            "src": sp.vstack([src_k, src_m]).tocsr(),
             "m_const": m_extra,
+            "n_var": n_var,
+            "agg": agg,
             "t1": remap(t1),
             "t2": remap(t2),
-            "pair": pair.ravel(),
-            "v_rows": V[rows_all[uniq]],
-            "v_cols": V[pattern.indices[uniq]],
+            # the terms of the pair values dk (K only) and dm (M only)
+            "terms": np.vstack([np.hstack([outer, zeros]), np.hstack([zeros, outer])]),
         }
 
     # --- the load: raw terms Y (n_raw, 135 (nb + 1) + loads)
@@ -324,7 +365,10 @@ def project_affine(model: ParametricModel, V: FloatArray) -> AffineProjection:
     data: dict[str, Any] = scalar_data(model)
     data.update(
         {
-            "km_terms": np.hstack([np.asarray(k_terms), np.asarray(m_terms)]),
+            "km_terms": np.vstack(
+                [np.hstack([np.asarray(k_terms), np.asarray(m_terms)])]
+                + ([] if var is None else [var.pop("terms")])
+            ),
             "r_terms": r_terms,
             "var": var,
             "t_mov": t_mov,

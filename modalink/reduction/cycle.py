@@ -218,7 +218,7 @@ def cycle_basis_model(
     X, samples = _snapshots(scene, options, model)
     M0 = _reference_mass(scene, model)
     V, sigma, note = _pod(X, M0, options, scene.file)
-    projection = project_affine(model, V).compressed(_coefficient_samples(scene, model))
+    projection = project_affine(model, V).compressed(_cycle_states(scene))
     return CycleBasisModel(
         method="cycle-basis",
         size=V.shape[1],
@@ -324,20 +324,19 @@ def _snapshots(
     return np.hstack(columns), samples
 
 
-def _coefficient_samples(scene: Scene, model: ParametricModel) -> FloatArray:
-    """The matrix coefficients at :data:`COEFFICIENT_SAMPLES` positions over a revolution."""
+def _cycle_states(scene: Scene) -> list[KinematicState]:
+    """The kinematic states at :data:`COEFFICIENT_SAMPLES` positions over a revolution."""
     from modalink.kinematics import MechanismSolver
 
     assert scene.mechanism is not None
     theta0 = scene.mechanism.drive.theta0
     solver = MechanismSolver(scene)
-    scalars = scalar_data(model)
-    rows = []
+    states = []
     state = None
     for k in range(COEFFICIENT_SAMPLES):
         state = solver.solve(theta0 + 2.0 * math.pi * k / COEFFICIENT_SAMPLES, state)
-        rows.append(coefficients(scalars, state, 0.0)[0])
-    return np.array(rows)
+        states.append(state)
+    return states
 
 
 def _rot(state: KinematicState, nb: int) -> FloatArray:
