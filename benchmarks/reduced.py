@@ -4,13 +4,16 @@ The paper linkage (``examples/paper_linkage.toml``, 145 free DOFs, 5 revolutions
 and, with ``--dofs``, the same linkage refined to about that many DOFs
 (:func:`common.refine_to_dofs`) over ``--dofs-revolutions`` (fewer steps: the direct path of a
 1e4-DOF model costs tens of ms a step). Each run is a whole ``simulate`` call at the scene's dt
-(Newmark, average acceleration); printed per method:
+(Newmark, average acceleration). Times are **CPU seconds of this process** (steadier than wall
+time on a shared machine); printed per method:
 
-* ``offline s``: the reduced model's construction (snapshots, POD, projection);
-* ``online s``: the integration (``simulate``'s seconds less the offline part), and apart from
-  it the kinematics (``kin ms/step``: the rigid kinematics solved at every step, the same work
-  for every path, being made cheaper separately) and the rest (``ms/step``: matrices, factor,
-  solve, outputs and, for the reduced path, the error indicator's sampled full solves);
+* ``offline s``: what ``simulate`` builds before its steps (the damping fit, the parametrised
+  model and, for the reduced path, the reduced model: snapshots, POD, projection), measured by
+  building them again alone;
+* ``online s``: the ``simulate`` call less that;
+* ``ms/step``: the online time less the rigid kinematics, per step. The kinematics (solved at
+  every step, the same work for every path; being made cheaper separately) is measured alone
+  by marching the same steps, and printed once;
 * ``speed-up``: direct online over reduced online, with and without the kinematics;
 * ``error``: the reduction error, the compare's ``max_rel_error`` against the direct path at
   the same dt (per output the largest difference over its peak, the largest over outputs);
@@ -18,8 +21,7 @@ and, with ``--dofs``, the same linkage refined to about that many DOFs
 
 ``--sizes`` sets the cycle-basis sizes (default 30, 50, 70); ``craig-bampton`` runs with the
 scene's ``interior_modes`` when its module is present, else the line says it is not built.
-Timings are wall time of one run each (``--repeat`` for the best of several); the load average
-is printed: on a busy machine compare ratios within one run.
+``--repeat`` keeps the best of several runs; the load average is printed.
 
     python benchmarks/reduced.py [--sizes 30,50,70] [--dofs 1e4] [--dofs-revolutions 0.25]
         [--dofs-sizes 50] [--repeat 1]
@@ -31,14 +33,19 @@ import argparse
 import dataclasses
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from modalink.analyses.transient import SimulationResult, simulate
+from modalink.analyses.transient import SimulationResult, damping_model, simulate
+from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import InputError
+from modalink.kinematics import MechanismSolver
+from modalink.reduction import reduced_model
 from modalink.scene.types import ReducedOptions, Scene
+from modalink.solvers.threads import small_model_threads
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402
@@ -58,38 +65,83 @@ def rel_error(a: SimulationResult, b: SimulationResult) -> float:
     )
 
 
-def run(scene: Scene, path: str, repeat: int, **reduced: Any) -> SimulationResult:
+def _request(scene: Scene, **reduced: Any) -> Any:
     req = scene.analysis.transient
     assert req is not None
     if reduced:
         req = dataclasses.replace(req, reduced=dataclasses.replace(req.reduced, **reduced))
-    best: SimulationResult | None = None
+    return req
+
+
+def run(scene: Scene, path: str, repeat: int, **reduced: Any) -> tuple[SimulationResult, float]:
+    """The result of ``simulate`` and its best CPU seconds over ``repeat`` calls."""
+    req = _request(scene, **reduced)
+    best = float("inf")
+    res: SimulationResult | None = None
     for _ in range(max(1, repeat)):
+        t0 = time.process_time()
         res = simulate(scene, path, request=req)  # type: ignore[arg-type]
-        if best is None or res.seconds < best.seconds:
-            best = res
-    assert best is not None
-    return best
+        best = min(best, time.process_time() - t0)
+    assert res is not None
+    return res, best
 
 
-def row(label: str, res: SimulationResult, steps: int, direct: SimulationResult | None) -> str:
-    offline = float(res.basis["offline_seconds"]) if res.basis else 0.0
-    online = res.online_seconds if res.online_seconds is not None else res.seconds
-    kin = res.timings.get("kinematics", 0.0)
+def setup_cpu(scene: Scene, **reduced: Any) -> float:
+    """CPU seconds of what ``simulate`` builds before its steps: the damping fit and the
+    parametrised model, and with ``reduced`` options the reduced model (offline)."""
+    t0 = time.process_time()
+    damping = damping_model(scene)
+    model = parametric_model(scene)
+    if reduced:
+        with small_model_threads(model.n):
+            reduced_model(
+                scene, _request(scene, **reduced).reduced, model, rayleigh=damping.coefficients()
+            )
+    return time.process_time() - t0
+
+
+def kinematics_cpu(scene: Scene, steps: int) -> float:
+    """CPU seconds of the rigid kinematics of every step alone (as the steppers solve it)."""
+    req = scene.analysis.transient
+    assert req is not None
+    kin = MechanismSolver(scene)
+    state = kin.at_time(0.0, None)
+    t0 = time.process_time()
+    for step in range(1, steps + 1):
+        state = kin.at_time(step * req.dt, state)
+    return time.process_time() - t0
+
+
+def row(
+    label: str,
+    res: SimulationResult,
+    cpu: float,
+    setup: float,
+    kin: float,
+    steps: int,
+    direct: tuple[SimulationResult, float] | None,
+) -> str:
+    online = cpu - setup
     rest = online - kin
-    text = (
-        f"  {label:<22} {offline:>9.2f} {online:>9.2f} {1e3 * kin / steps:>12.3f} "
-        f"{1e3 * rest / steps:>9.3f}"
+    text = f"  {label:<22} {setup:>9.2f} {online:>9.2f} {1e3 * rest / steps:>9.3f}"
+    split = ", ".join(
+        f"{k} {1e3 * v / steps:.3f}"
+        for k, v in res.timings.items()
+        if k in ("kinematics", "matrices", "factor", "solve", "observe", "indicator")
     )
+    split = f"\n  {'':<22} simulate's own split (wall ms/step): {split}"
     if direct is None:
-        return text
-    d_on = direct.seconds
-    d_rest = d_on - direct.timings.get("kinematics", 0.0)
-    err = rel_error(res, direct)
+        return text + split
+    d_res, d_online = direct
+    err = rel_error(res, d_res)
     ind = res.error_indicator if res.error_indicator is not None else float("nan")
-    return text + (
-        f" {d_on / online:>8.1f}x {d_rest / rest:>8.1f}x {err:>10.2e} {ind:>10.2e} "
-        f"{err / ind if ind > 0 else float('nan'):>7.2f}"
+    return (
+        text
+        + (
+            f" {d_online / online:>8.1f}x {(d_online - kin) / rest:>8.1f}x {err:>10.2e} "
+            f"{ind:>10.2e} {err / ind if ind > 0 else float('nan'):>7.2f}"
+        )
+        + split
     )
 
 
@@ -97,23 +149,34 @@ def study(scene: Scene, title: str, sizes: list[int], repeat: int) -> None:
     req = scene.analysis.transient
     assert req is not None
     print(f"\n{title}: {common.dofs_of(scene)} free DOFs, dt = {req.dt:g} s; {load_average()}")
+    direct, d_cpu = run(scene, "direct", repeat)
+    steps = len(direct.time) - 1
+    kin = kinematics_cpu(scene, steps)
+    d_setup = setup_cpu(scene)
+    print(
+        f"  {steps} steps; kinematics alone {kin:.2f} s CPU ({1e3 * kin / steps:.3f} ms/step), "
+        "the same for every path"
+    )
     head = (
-        f"  {'method':<22} {'offline s':>9} {'online s':>9} {'kin ms/step':>12} {'ms/step':>9} "
+        f"  {'method':<22} {'offline s':>9} {'online s':>9} {'ms/step':>9} "
         f"{'speed-up':>9} {'w/o kin':>9} {'error':>10} {'indicator':>10} {'err/ind':>7}"
     )
     print(head)
-    direct = run(scene, "direct", repeat)
-    steps = len(direct.time) - 1
-    print(row("direct", direct, steps, None))
+    print(row("direct", direct, d_cpu, d_setup, kin, steps, None))
+    d_pair = (direct, d_cpu - d_setup)
     for size in sizes:
-        red = run(scene, "reduced", repeat, method="cycle-basis", size=size)
-        print(row(f"cycle-basis r={size}", red, steps, direct), flush=True)
+        opts = {"method": "cycle-basis", "size": size}
+        red, cpu = run(scene, "reduced", repeat, **opts)
+        print(row(f"cycle-basis r={size}", red, cpu, setup_cpu(scene, **opts), kin, steps, d_pair))
+        sys.stdout.flush()
     try:
-        cb = run(scene, "reduced", repeat, method="craig-bampton")
+        cb, cpu = run(scene, "reduced", repeat, method="craig-bampton")
     except InputError as exc:
         print(f"  craig-bampton          not run: {exc}")
     else:
-        print(row(f"craig-bampton r={cb.basis and cb.basis.get('size')}", cb, steps, direct))
+        cb_size = cb.basis.get("size") if cb.basis else None
+        setup = setup_cpu(scene, method="craig-bampton")
+        print(row(f"craig-bampton r={cb_size}", cb, cpu, setup, kin, steps, d_pair))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,10 +1,11 @@
-"""``[analysis.transient]`` and ``modalink simulate``: time histories by the direct or modal path.
+"""``[analysis.transient]`` and ``modalink simulate``: the direct, modal or reduced path in time.
 
 Fixed structures use the integrators of :mod:`modalink.solvers.time` on constant matrices.
 A mechanism is integrated as the paper does (kineto-elastodynamics): at every time step the
 rigid-body kinematics is solved at θ(t), the elastic model rebuilt at that configuration and
 loaded by gravity and the rigid-body inertia forces, and the elastic displacements relative to
-the rigid motion advanced (:mod:`modalink.solvers.time.varying`).
+the rigid motion advanced (:mod:`modalink.solvers.time.varying`). The reduced path integrates
+the same equations projected on a reduced basis (:mod:`modalink.reduction`, docs/theory.md §9).
 
 Damping: ``ratios`` damping is Rayleigh damping fitted once, to the modes of the scene at θ0
 (the reconstruction's choice, docs/paper-model.md §2.4); ``modal`` damping is classical modal
@@ -148,7 +149,7 @@ class SimulationResult:
     Attributes
     ----------
     path
-        ``"direct"`` or ``"modal"``.
+        ``"direct"``, ``"modal"`` or ``"reduced"``.
     integrator
         Integrator name; ``parameters`` its parameters.
     dt
@@ -346,14 +347,16 @@ def simulate(
     initial: Literal["rest", "static"] | None = None,
     assembly: Literal["parametric", "per-step"] = "parametric",
 ) -> SimulationResult:
-    """Integrate the scene's transient by the direct or the modal path.
+    """Integrate the scene's transient by the direct, the modal or the reduced path.
 
     Parameters
     ----------
     scene
         The scene; its ``[analysis.transient]`` gives dt, duration, integrator and outputs.
     path
-        ``"direct"`` or ``"modal"`` (default: the first of the scene's ``paths``).
+        ``"direct"``, ``"modal"`` or ``"reduced"`` (a mechanism only: the Galerkin-projected
+        equations on the basis of ``[analysis.transient] reduced``, docs/theory.md §9; default:
+        the first of the scene's ``paths``).
     request
         Overrides the scene's ``[analysis.transient]`` (e.g. another dt or modal count).
     initial
@@ -363,7 +366,7 @@ def simulate(
         How a mechanism's model is built at each step: ``"parametric"`` (default: the
         :mod:`~modalink.assembly.parametric` model, K̂ by dense Cholesky for small models) or
         ``"per-step"`` (``scene.at(θ).matrices()`` and SuperLU at every step, as before; the
-        reference of the tests).
+        reference of the tests). The reduced path always projects the parametrised model.
 
     Returns
     -------
