@@ -28,11 +28,21 @@ from modalink.assembly.parametric import ParametricMatrices
 from modalink.solvers.time.varying import DENSE_MAX_DOFS
 from modalink.vocabulary import FloatArray
 
-__all__ = ["INDICATOR_STEPS", "BalanceState", "indicator_steps", "residual_displacement"]
+__all__ = [
+    "INDICATOR_STEPS",
+    "MIN_STEPS",
+    "STEPS_PER_SAMPLE",
+    "BalanceState",
+    "indicator_steps",
+    "residual_displacement",
+]
 
 #: sampled steps of a run (evenly spaced, the last included): ~10 a revolution over the
-#: 5 revolutions of the paper scene, two full evaluations and one full solve each
+#: 5 revolutions of the paper scene, two full evaluations and one full solve each; a short run
+#: samples one step in :data:`STEPS_PER_SAMPLE`, at least :data:`MIN_STEPS`
 INDICATOR_STEPS = 48
+STEPS_PER_SAMPLE = 12
+MIN_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -46,8 +56,12 @@ class BalanceState:
 
 
 def indicator_steps(n_steps: int, count: int = INDICATOR_STEPS) -> frozenset[int]:
-    """The steps ``1 .. n_steps`` at which the indicator is evaluated (evenly spaced)."""
-    k = min(count, n_steps)
+    """The steps ``1 .. n_steps`` at which the indicator is evaluated (evenly spaced).
+
+    ``min(count, max(MIN_STEPS, n_steps // STEPS_PER_SAMPLE))`` of them, never more than the
+    steps.
+    """
+    k = min(count, max(MIN_STEPS, n_steps // STEPS_PER_SAMPLE), n_steps)
     return frozenset(int(round(x)) for x in np.linspace(n_steps / k, n_steps, k))
 
 
