@@ -12,8 +12,9 @@ Offline (docs/theory.md §9.1), at ``samples`` crank positions over a revolution
   position.
 
 The snapshots ``X`` are combined by a POD in the inner product of the reference mass
-``M̄ = M(θ0)``: the singular values of ``Lᵀ X`` for ``M̄ = L Lᵀ``, computed from a QR of ``X``
-(:func:`_pod`), and ``V`` the leading ``r`` left singular vectors mapped back (M̄-orthonormal).
+``M̄ = M(θ0)``: the singular values of ``Lᵀ X`` for ``M̄ = L Lᵀ``, computed from QRs of the
+snapshots, position by position and then of what each keeps (:func:`_pod`), and ``V`` the
+leading ``r`` left singular vectors mapped back (M̄-orthonormal).
 Online the model is the projected affine sum of
 :mod:`modalink.reduction.affine`: ``Vᵀ K(θ) V`` etc. as r × r sums. ``size = "all"`` is the
 parametrised model itself (``V = I``), so the reduced path then solves the direct path's
@@ -215,9 +216,9 @@ def cycle_basis_model(
             f"{scene.file}: analysis.transient.reduced: the cycle basis projects the "
             f"parametrised model, which this mechanism does not have: {model.reason}"
         )
-    X, samples = _snapshots(scene, options, model)
+    blocks, samples = _snapshots(scene, options, model)
     M0 = _reference_mass(scene, model)
-    V, sigma, note = _pod(X, M0, options, scene.file)
+    V, sigma, note = _pod(blocks, M0, options, scene.file)
     projection = project_affine(model, V).compressed(_cycle_states(scene))
     return CycleBasisModel(
         method="cycle-basis",
@@ -226,7 +227,7 @@ def cycle_basis_model(
         V=V,
         singular_values=sigma,
         samples=samples,
-        snapshots=X.shape[1],
+        snapshots=sum(b.shape[1] for b in blocks),
         rayleigh=ray,
         projection=projection,
         notes=note,
@@ -248,8 +249,8 @@ def _snapshots(
     options: ReducedOptions,
     model: ParametricModel,
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0),
-) -> tuple[FloatArray, int]:
-    """Modes and scaled load responses at ``options.samples`` positions, as columns."""
+) -> tuple[list[FloatArray], int]:
+    """Modes and scaled load responses at ``options.samples`` positions, a block for each."""
     from modalink.kinematics import MechanismSolver
 
     assert scene.mechanism is not None
@@ -318,10 +319,10 @@ def _snapshots(
         prev_modes = phi
         # each mode scaled by its share of the static response, |φᵀ R| / ω²
         part = np.abs(phi.T @ R) / w**2
-        columns.append(S[:, :1] * weights[0])
-        columns.append(S[:, 1:] * weights[1])
-        columns.append(phi * part * weights[2])
-    return np.hstack(columns), samples
+        columns.append(
+            np.hstack([S[:, :1] * weights[0], S[:, 1:] * weights[1], phi * part * weights[2]])
+        )
+    return columns, samples
 
 
 def _cycle_states(scene: Scene) -> list[KinematicState]:
@@ -346,14 +347,12 @@ def _rot(state: KinematicState, nb: int) -> FloatArray:
     return rot
 
 
-def _pod(
-    X: FloatArray, M0: sp.csr_matrix, options: ReducedOptions, file: str
-) -> tuple[FloatArray, FloatArray, tuple[str, ...]]:
-    """The M̄-weighted POD of the snapshots: basis, relative singular values, notes.
+def _weighted_svd(X: FloatArray, M0: sp.csr_matrix, file: str) -> tuple[FloatArray, FloatArray]:
+    """``(V Σ, Σ)``: the M̄-weighted left singular vectors of ``X`` times their values.
 
     ``X = Q R`` (Householder), ``Qᵀ M̄ Q = Cᵀ C`` (Cholesky): the singular values of
-    ``Lᵀ X`` are those of ``C R``, whose SVD ``U Σ Wᵀ`` gives ``V = Q C⁻¹ U`` (M̄-orthonormal),
-    without forming ``Xᵀ M̄ X`` (which would square the singular values).
+    ``Lᵀ X`` (``M̄ = L Lᵀ``) are those of ``C R``, whose SVD ``U Σ Wᵀ`` gives the M̄-orthonormal
+    ``V = Q C⁻¹ U``, without forming ``Xᵀ M̄ X`` (which would square the singular values).
     """
     Q, Rq = np.linalg.qr(X, mode="reduced")
     G = Q.T @ np.asarray(M0 @ Q)
@@ -365,6 +364,29 @@ def _pod(
             "the snapshots (massless DOFs); the cycle basis needs a positive definite mass"
         ) from None
     U, sv, _ = np.linalg.svd(C @ Rq, full_matrices=False)
+    V = Q @ sla.solve_triangular(C, U, lower=False)
+    return V * sv, sv
+
+
+def _pod(
+    blocks: list[FloatArray], M0: sp.csr_matrix, options: ReducedOptions, file: str
+) -> tuple[FloatArray, FloatArray, tuple[str, ...]]:
+    """The M̄-weighted POD of the snapshot blocks: basis, relative singular values, notes.
+
+    Two levels, exact up to the cut: each position's block is replaced by its own weighted
+    singular vectors times their values, ``W_k`` (``Lᵀ W_k`` and ``Lᵀ X_k`` have the same
+    ``(·)(·)ᵀ``), dropping those below :data:`_POD_FLOOR` of the block's largest; the POD of
+    ``[W_1 … W_s]`` is then that of all the snapshots. Cost: one QR of each block and one of
+    the kept columns, instead of one QR of all the snapshots.
+    """
+    kept = []
+    for B in blocks:
+        W, sv = _weighted_svd(B, M0, file)
+        if sv.size and sv[0] > 0.0:
+            kept.append(W[:, sv > _POD_FLOOR * sv[0]])
+    if not kept:
+        raise NumericalError(f"{file}: the cycle-basis snapshots have no mass-weighted content")
+    Vs, sv = _weighted_svd(np.hstack(kept), M0, file)
     top = float(sv[0]) if sv.size else 0.0
     if not (top > 0.0 and math.isfinite(top)):
         raise NumericalError(f"{file}: the cycle-basis snapshots have no mass-weighted content")
@@ -382,5 +404,5 @@ def _pod(
                 f"cycle-basis snapshots resolve {resolved} (singular values above "
                 f'{_POD_FLOOR:g} of the largest); use size <= {resolved} or size = "all"'
             )
-    V = Q @ sla.solve_triangular(C, U[:, :r], lower=False)
+    V = Vs[:, :r] / sv[:r]
     return np.ascontiguousarray(V), sigma[:resolved], notes
