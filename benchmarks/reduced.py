@@ -129,7 +129,8 @@ def row(
         for k, v in res.timings.items()
         if k in ("kinematics", "matrices", "factor", "solve", "observe", "indicator")
     )
-    split = f"\n  {'':<22} simulate's own split (wall ms/step): {split}"
+    wall = res.online_seconds if res.online_seconds is not None else res.seconds
+    split = f"\n  {'':<22} simulate's own: online {wall:.3f} s wall; ms/step {split}"
     if direct is None:
         return text + split
     d_res, d_online = direct
