@@ -150,7 +150,7 @@ def fourbar_study():
 
 
 #: the indicator against the true reduction error: issue 11 asks for a factor 10; measured
-#: on the four-bar err / indicator 0.78 to 1.02 (sizes 4 to 16), on the paper scene 2.2 to 3.0
+#: on the four-bar err / indicator 0.99 to 1.13 (sizes 4 to 16), on the paper scene 2.2 to 3.0
 #: (sizes 10, 30, 50; 9.3 at size 20, docs/theory.md §9.3)
 INDICATOR_FACTOR = 10.0
 
@@ -174,7 +174,7 @@ def test_size_one_is_flagged(fourbar_study):
     one = runs[1]
     assert _rel_error(one, direct) > 0.5  # measured 0.99: the run is wrong
     assert one.error_indicator is not None
-    assert one.error_indicator > ReducedOptions().indicator_tolerance  # measured 101
+    assert one.error_indicator > ReducedOptions().indicator_tolerance  # measured 97
     assert one.warnings
     assert "indicator" in one.warnings[0]
 
