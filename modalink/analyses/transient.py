@@ -1,10 +1,11 @@
-"""``[analysis.transient]`` and ``modalink simulate``: time histories by the direct or modal path.
+"""``[analysis.transient]`` and ``modalink simulate``: the direct, modal or reduced path in time.
 
 Fixed structures use the integrators of :mod:`modalink.solvers.time` on constant matrices.
 A mechanism is integrated as the paper does (kineto-elastodynamics): at every time step the
 rigid-body kinematics is solved at θ(t), the elastic model rebuilt at that configuration and
 loaded by gravity and the rigid-body inertia forces, and the elastic displacements relative to
-the rigid motion advanced (:mod:`modalink.solvers.time.varying`).
+the rigid motion advanced (:mod:`modalink.solvers.time.varying`). The reduced path integrates
+the same equations projected on a reduced basis (:mod:`modalink.reduction`, docs/theory.md §9).
 
 Damping: ``ratios`` damping is Rayleigh damping fitted once, to the modes of the scene at θ0
 (the reconstruction's choice, docs/paper-model.md §2.4); ``modal`` damping is classical modal
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -29,6 +31,7 @@ from numpy.typing import NDArray
 
 from modalink.analyses._entry import in_scene, require_choice, require_scene
 from modalink.analyses.loads import LoadRecorder, load_recovery
+from modalink.analyses.stresses import StressRecovery
 from modalink.assembly.configuration import Configuration, SystemMatrices, configure
 from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import InputError, SceneError
@@ -56,7 +59,7 @@ from modalink.solvers.time.varying import (
     direct_varying,
     modal_varying,
 )
-from modalink.vocabulary import PATHS, PathName, frozen, json_float
+from modalink.vocabulary import PATHS, FloatArray, PathName, frozen, json_float
 
 __all__ = ["DampingModel", "SimulationResult", "damping_model", "integrator_from", "simulate"]
 
@@ -72,6 +75,23 @@ class DampingModel:
     beta: float = 0.0
     xi: float = 0.0
     description: str = "no damping"
+
+    def coefficients(self) -> tuple[float, float] | None:
+        """``(alpha, beta)`` of ``C = alpha M + beta K``; ``None`` without damping.
+
+        Raises
+        ------
+        InputError
+            For modal damping (it has no such coefficients).
+        """
+        if self.kind == "none":
+            return None
+        if self.kind == "rayleigh":
+            return (self.alpha, self.beta)
+        raise InputError(
+            f"damping: {self.description}: the reduced path needs Rayleigh damping "
+            "(rayleigh or ratios) or none; modal damping needs the full model's modes"
+        )
 
     def matrix(self, K: sp.csr_matrix, M: sp.csr_matrix) -> sp.csr_matrix | None:
         """C for the direct path (``None`` for the modal kind: it needs the modes)."""
@@ -132,7 +152,7 @@ class SimulationResult:
     Attributes
     ----------
     path
-        ``"direct"`` or ``"modal"``.
+        ``"direct"``, ``"modal"`` or ``"reduced"``.
     integrator
         Integrator name; ``parameters`` its parameters.
     dt
@@ -168,7 +188,8 @@ class SimulationResult:
         With ``forces = true``: joint name -> ``(n_steps + 1, 3)`` force on the joint's second
         body from its first, global axes (N), else ``None``.
     peak_stress_pa
-        With ``forces = true``: element id -> the largest extreme-fibre ``|σ|`` over the run.
+        With ``forces = true``: element id -> the largest extreme-fibre ``|σ|`` over the run
+        (elements of a ``generic`` section, which has no fibres, are left out).
     joint_moments
         With ``forces = true``: joint name -> ``(n_steps + 1, 3)`` moment on the joint's second
         body (N m, global axes; about a released hinge axis it vanishes), else ``None``.
@@ -246,6 +267,16 @@ class SimulationResult:
             f"{len(self.time) - 1} steps to t = {self.time[-1]:.6g} s, {self.seconds:.2f} s"
             + (f", {self.modes} modes" if self.path == "modal" else ""),
             f"  model: {self.assumptions}; damping: {self.damping}; start: {self.initial}",
+        ]
+        if self.basis is not None:
+            lines.append(
+                f"  basis: {self.basis.get('method')}, size {self.basis.get('size')}; offline "
+                f"{float(self.basis.get('offline_seconds', 0.0)):.2f} s, online "
+                f"{self.online_seconds or 0.0:.2f} s; error indicator "
+                f"{self.error_indicator if self.error_indicator is not None else math.nan:.3g}"
+            )
+        lines += [f"  warning: {w}" for w in self.warnings]
+        lines += [
             f"  {'output':>10}  {'min':>13}  {'max':>13}  {'final':>13}",
         ]
         for key, values in self.series.items():
@@ -332,14 +363,16 @@ def simulate(
     initial: Literal["rest", "static"] | None = None,
     assembly: Literal["parametric", "per-step"] = "parametric",
 ) -> SimulationResult:
-    """Integrate the scene's transient by the direct or the modal path.
+    """Integrate the scene's transient by the direct, the modal or the reduced path.
 
     Parameters
     ----------
     scene
         The scene; its ``[analysis.transient]`` gives dt, duration, integrator and outputs.
     path
-        ``"direct"`` or ``"modal"`` (default: the first of the scene's ``paths``).
+        ``"direct"``, ``"modal"`` or ``"reduced"`` (a mechanism only: the Galerkin-projected
+        equations on the basis of ``[analysis.transient] reduced``, docs/theory.md §9; default:
+        the first of the scene's ``paths``).
     request
         Overrides the scene's ``[analysis.transient]`` (e.g. another dt or modal count).
     initial
@@ -349,7 +382,7 @@ def simulate(
         How a mechanism's model is built at each step: ``"parametric"`` (default: the
         :mod:`~modalink.assembly.parametric` model, K̂ by dense Cholesky for small models) or
         ``"per-step"`` (``scene.at(θ).matrices()`` and SuperLU at every step, as before; the
-        reference of the tests).
+        reference of the tests). The reduced path always projects the parametrised model.
 
     Returns
     -------
@@ -399,8 +432,10 @@ def _simulate(
     assembly: Literal["parametric", "per-step"],
 ) -> SimulationResult:
     damping = damping_model(scene)
-    # with forces = true: drive_torque, joint_forces, ... (analyses/loads.py), filled by _moving
+    # with forces = true: drive_torque, joint_forces, peak_stress_pa, ... (analyses/loads.py,
+    # analyses/stresses.py), filled by _moving / _reduced_path; the reduced path's fields
     loads: dict[str, Any] = {}
+    extras: dict[str, Any] = {}
     config0 = configure(scene, None)
     mats0 = config0.matrices()
     S, names = _selector(config0, mats0, req.outputs)
@@ -411,6 +446,11 @@ def _simulate(
             )
             exact = chosen == "modal" and req.modal.integration == "exact"
             integrator = "exact" if exact else req.integrator
+        elif chosen == "reduced":
+            (hist_t, hist_u, seconds, modes_used, params, timings), extras = _reduced_path(
+                scene, config0, mats0, req, damping, S, n_steps, start_kind, loads
+            )
+            integrator = req.integrator
         else:
             hist_t, hist_u, seconds, modes_used, params, timings = _moving(
                 scene, config0, mats0, req, chosen, damping, S, n_steps, start_kind, assembly,
@@ -440,9 +480,45 @@ def _simulate(
         joint_forces=loads.get("joint_forces"),
         joint_moments=loads.get("joint_moments"),
         rigid_drive_torque=loads.get("rigid_drive_torque"),
-        warnings=tuple(loads.get("warnings", ())),
-        # peak_stress_pa: the element stresses (analyses/stresses.py) are wired here at merge
+        peak_stress_pa=loads.get("peak_stress_pa"),
+        warnings=tuple(loads.get("warnings", ())) + tuple(extras.pop("warnings", ())),
+        **extras,
     )
+
+
+class _Forces:
+    """``forces = true``: joint forces, drive torque and peak stresses, fed by ``observe``.
+
+    The loads come from :mod:`modalink.analyses.loads`, the stresses from
+    :mod:`modalink.analyses.stresses`; both read the full-space state ``(U, U̇, Ü)`` of each
+    step and its kinematic state ``state_at(t)``.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        model: Any,
+        damping: DampingModel,
+        n_steps: int,
+        state_at: Callable[[float], Any],
+    ) -> None:
+        rayleigh = None if damping.kind == "modal" else (damping.alpha, damping.beta)
+        self.loads = LoadRecorder(load_recovery(scene, model, rayleigh), state_at, n_steps)
+        self.stresses = StressRecovery.for_mechanism(model).tracker()
+        self.state_at = state_at
+
+    def __call__(self, step: int, t: float, u: FloatArray, v: FloatArray, a: FloatArray) -> None:
+        self.loads(step, t, u, v, a)
+        self.stresses.observe(step, t, u, self.state_at(t))
+
+    def results(self) -> dict[str, Any]:
+        out = dict(self.loads.results())
+        # elements of a "generic" section have no fibres, hence no stress: left out
+        peaks = self.stresses.peaks().per_scene_element()
+        out["peak_stress_pa"] = {e: v for e, v in peaks.items() if v is not None}
+        if self.loads.recovery.note:
+            out["warnings"] = (self.loads.recovery.note,)
+        return out
 
 
 def _state_at(kin: Any, t: float, last: Any) -> Any:
@@ -523,10 +599,6 @@ def _moving(
             "only conditionally stable, which the moving-mechanism stepper does not support; "
             "use 'newmark', 'hht' or 'generalized-alpha'"
         )
-    if path == "reduced":
-        raise InputError(
-            f"{scene.file}: analysis.transient.paths: the reduced path is not built yet"
-        )
     integrator = integrator_from(req)
     beta, gamma = integrator.beta, integrator.gamma
     alpha_m, alpha_f = integrator.alpha_m, integrator.alpha_f
@@ -580,10 +652,11 @@ def _moving(
     a0 = initial_acceleration(LinearSystem(K=mats0.K, M=mats0.M, C=C0, load=lambda t: R0), u0, v0)
     params = dict(integrator.parameters())
     recorder = None
-    if req.forces and loads is not None:  # the loads of every step (analyses/loads.py)
-        rayleigh = None if damping.kind == "modal" else (damping.alpha, damping.beta)
-        recovery = load_recovery(scene, model or parametric_model(scene), rayleigh)
-        recorder = LoadRecorder(recovery, lambda t: _state_at(kin, t, previous[-1]), n_steps)
+    if req.forces and loads is not None:
+        recorder = _Forces(
+            scene, model or parametric_model(scene), damping, n_steps,
+            lambda t: _state_at(kin, t, previous[-1]),
+        )  # fmt: skip
     if path == "direct":
         hist = direct_varying(
             system_at, u0, v0, a0, req.dt, n_steps, S, beta, gamma,
@@ -616,9 +689,154 @@ def _moving(
         modes_used = hist.modes_used
     if recorder is not None and loads is not None:
         loads.update(recorder.results())
-        if recorder.recovery.note:
-            loads["warnings"] = (recorder.recovery.note,)
     timings = dict(hist.timings)
     timings["kinematics"] = kin_seconds[0]
     timings["matrices"] = timings.get("matrices", 0.0) - kin_seconds[0]
     return hist.t, hist.u, hist.seconds, modes_used, params, timings
+
+
+def _reduced_path(
+    scene: Scene,
+    config0: Configuration,
+    mats0: SystemMatrices,
+    req: TransientAnalysis,
+    damping: DampingModel,
+    S: sp.csr_matrix,
+    n_steps: int,
+    start_kind: str,
+    loads: dict[str, Any] | None = None,
+) -> tuple[tuple[Any, Any, float, int, dict[str, Any], dict[str, float]], dict[str, Any]]:
+    """The reduced path of a mechanism (docs/theory.md §9): offline model, online r × r steps.
+
+    Returns the history tuple of :func:`_moving` and the result's reduced-path fields
+    (``basis``, ``online_seconds``, ``error_indicator``, ``warnings``).
+    """
+    from modalink.kinematics import MechanismSolver
+    from modalink.reduction import reduced_model
+    from modalink.reduction.indicator import (
+        BalanceState,
+        indicator_steps,
+        residual_displacement,
+    )
+
+    if req.integrator == "central-difference":
+        raise InputError(
+            f"{scene.file}: analysis.transient.integrator: {req.integrator!r} is explicit and "
+            "only conditionally stable, which the moving-mechanism stepper does not support; "
+            "use 'newmark', 'hht' or 'generalized-alpha'"
+        )
+    try:
+        rayleigh = damping.coefficients()
+    except InputError as exc:
+        raise InputError(f"{scene.file}: {exc}") from None
+    start = time.perf_counter()
+    model = parametric_model(scene)
+    rm = reduced_model(scene, req.reduced, model, rayleigh=rayleigh)
+    offline = time.perf_counter() - start
+    integrator = integrator_from(req)
+    beta, gamma = integrator.beta, integrator.gamma
+    alpha_m, alpha_f = integrator.alpha_m, integrator.alpha_f
+    kin = MechanismSolver(scene)
+    state0 = config0.kinematic_state
+    assert state0 is not None
+    states: list[Any] = [state0, state0]  # [previous step's, current]
+    kin_seconds = [0.0]
+
+    def system_at(t: float) -> StepMatrices:
+        t0 = time.perf_counter()
+        state = kin.at_time(t, states[-1])
+        states[0], states[1] = states[1], state
+        kin_seconds[0] += time.perf_counter() - t0
+        return rm.at(state, t)
+
+    V0 = rm.basis(state0)
+    r = V0.shape[1]
+    m0 = rm.at(state0, 0.0)
+    q0 = np.zeros(r) if start_kind == "rest" else _dense_or_sparse_solve(m0.K, m0.R)
+    v0 = np.zeros(r)
+    rhs = m0.R - m0.K @ q0
+    a0 = _dense_or_sparse_solve(m0.M, rhs)
+    # a basis that turns with the configuration has a transfer (Craig–Bampton); the cycle
+    # basis has none
+    varying = rm.transfer(state0, state0) is not None
+    S_dense = S.toarray()
+    # the indicator at sampled steps, from the full model at the reduced states (and the
+    # outputs S V(θ) q when the basis turns with the configuration)
+    sampled = indicator_steps(n_steps)
+    worst = np.zeros(S.shape[0])
+    outputs: list[FloatArray] = []
+    last: list[Any] = [None]
+    ind_seconds = [0.0]
+
+    def end(state: Any, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> Any:
+        V = rm.basis(state)
+        return BalanceState(model.at(state, t), V @ q, V @ qd, V @ qdd)
+
+    forces = None
+    if req.forces and loads is not None:
+        forces = _Forces(scene, model, damping, n_steps, lambda t: _state_at(kin, t, states[1]))
+
+    def observe(step: int, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> None:
+        state = states[1] if step else state0
+        if varying:
+            outputs.append(S_dense @ (rm.basis(state) @ q))
+        if forces is not None:
+            V = rm.basis(state)
+            forces(step, t, V @ q, V @ qd, V @ qdd)
+        prev = last[0]
+        last[0] = (state, t, q, qd, qdd)
+        if step in sampled and prev is not None:
+            t0 = time.perf_counter()
+            new = end(state, t, q, qd, qdd)
+            old = end(*prev) if (alpha_f or alpha_m) else None
+            e = residual_displacement(new, old, alpha_m, alpha_f, rayleigh)
+            np.maximum(worst, np.abs(S_dense @ e), out=worst)
+            ind_seconds[0] += time.perf_counter() - t0
+
+    transfer = None
+    if varying:
+
+        def transfer(step: int, t: float) -> FloatArray | None:
+            return rm.transfer(states[0], states[1])
+
+    hist = direct_varying(
+        system_at, q0, v0, a0, req.dt, n_steps, S_dense @ V0, beta, gamma,
+        alpha_m=alpha_m, alpha_f=alpha_f, r0=m0.R, observe=observe, transfer=transfer,
+    )  # fmt: skip
+    u = np.array(outputs) if varying else hist.u
+    peak = np.abs(u).max(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(peak > 0.0, worst / peak, np.where(worst > 0.0, np.inf, 0.0))
+    indicator = float(rel.max()) if rel.size else 0.0
+    warnings: list[str] = []
+    tol = req.reduced.indicator_tolerance
+    if not indicator <= tol:
+        warnings.append(
+            f"{scene.file}: the reduced path's error indicator {indicator:.3g} exceeds "
+            f"analysis.transient.reduced.indicator_tolerance = {tol:g}: the basis "
+            f"({rm.method}, size {rm.size}) does not represent this response to that accuracy"
+        )
+    timings = dict(hist.timings)
+    timings["kinematics"] = kin_seconds[0]
+    timings["matrices"] = timings.get("matrices", 0.0) - kin_seconds[0]
+    timings["indicator"] = ind_seconds[0]
+    timings["offline"] = offline
+    basis = dict(rm.describe())
+    basis["offline_seconds"] = offline
+    extras: dict[str, Any] = {
+        "basis": basis,
+        "online_seconds": hist.seconds,
+        "error_indicator": indicator,
+        "warnings": tuple(warnings),
+    }
+    params = dict(integrator.parameters())
+    if forces is not None and loads is not None:
+        loads.update(forces.results())
+    history = (hist.t, u, offline + hist.seconds, 0, params, timings)
+    return history, extras
+
+
+def _dense_or_sparse_solve(A: Any, b: NDArray[np.float64]) -> NDArray[np.float64]:
+    if isinstance(A, np.ndarray):
+        return np.asarray(np.linalg.solve(A, b))
+    return np.asarray(spla.splu(sp.csc_matrix(A)).solve(b))
