@@ -906,8 +906,16 @@ def _reference(
     return ref, reference, used, [r for r, _ in runs]
 
 
+#: Runs already made by the caller, by ``(path, request)``: the result and its wall seconds
+Reuse = Mapping[tuple[PathName, TransientAnalysis], tuple[SimulationResult, float]]
+
+
 def compare(
-    scene: Scene, *, grid: CompareGrid | None = None, progress: Progress | None = None
+    scene: Scene,
+    *,
+    grid: CompareGrid | None = None,
+    progress: Progress | None = None,
+    reuse: Reuse | None = None,
 ) -> Comparison:
     """Run the grid of direct, modal and reduced transients against a certified reference.
 
@@ -921,6 +929,10 @@ def compare(
     progress
         Called as ``progress(done, total)`` after each run (``total`` counts the reference's
         runs at their most).
+    reuse
+        Runs the caller has already made (``modalink run`` passes the scene's own transients):
+        a run of the grid whose path and whole request equal one of them is taken from it,
+        with its measured wall seconds, instead of being run again.
 
     Returns
     -------
@@ -932,6 +944,13 @@ def compare(
         No ``[analysis.transient]`` table, or the reference cannot be computed.
     """
     g = grid if grid is not None else CompareGrid()
+    made = dict(reuse or {})
+
+    def timed(path: PathName, req: TransientAnalysis) -> tuple[SimulationResult, float]:
+        if (path, req) in made:
+            return made[(path, req)]
+        return _timed(scene, path, req)
+
     base = scene.analysis.transient
     if base is None:
         raise InputError(f"{scene.file}: compare needs an [analysis.transient] table")
@@ -992,7 +1011,7 @@ def compare(
 
     def newmark_run(f: float) -> tuple[SimulationResult, float]:
         if _key(f) not in cache:
-            cache[_key(f)] = _timed(scene, "direct", dataclasses.replace(newmark, dt=base.dt * f))
+            cache[_key(f)] = timed("direct", dataclasses.replace(newmark, dt=base.dt * f))
             tick()
         return cache[_key(f)]
 
@@ -1013,7 +1032,7 @@ def compare(
                     span.modal, count="all", static_correction=False, integration="exact"
                 ),
             )
-            exact, exact_seconds = _timed(scene, "modal", ex_req)
+            exact, exact_seconds = timed("modal", ex_req)
             tick()
             reference = dataclasses.replace(
                 reference,
@@ -1022,7 +1041,7 @@ def compare(
                 exact_vs_reference=error_norms(exact, ref)[0].max_rel,
                 exact_seconds=exact_seconds,
             )
-        ctx = _Context(scene, ref, exact, cache, used, _revolutions(scene, ref), forces)
+        ctx = _Context(scene, ref, exact, cache, used, _revolutions(scene, ref), forces, timed)
         runs: list[CompareRun] = []
         for integ_name, f in direct_plan:
             req = dataclasses.replace(span, integrator=integ_name, dt=base.dt * f)
@@ -1113,7 +1132,8 @@ class _Context:
     newmark: Mapping[float, tuple[SimulationResult, float]]
     used: set[float]
     revolutions: float | None
-    forces: _Forces | None = None
+    forces: _Forces | None
+    timed: Callable[[PathName, TransientAnalysis], tuple[SimulationResult, float]]
 
     def run(
         self,
@@ -1124,7 +1144,7 @@ class _Context:
         options: ReducedOptions | None = None,
     ) -> CompareRun:
         try:
-            done = _timed(self.scene, path, req)
+            done = self.timed(path, req)
         except InputError as exc:  # StabilityError is an InputError: the run is refused
             nan = math.nan
             modal = path == "modal"

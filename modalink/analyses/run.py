@@ -81,6 +81,7 @@ class RunResult:
                 "angles_deg": self.sweep.angles_deg.tolist(),
                 "extremes": self.sweep.extremes(),
                 "events": [e.to_json() for e in self.sweep.events],
+                "resonances": [] if self.sweep.resonance is None else self.sweep.resonance.to_json(),
             }
         if self.transients:
             doc["transients"] = [
@@ -132,8 +133,13 @@ def run_analyses(scene: Scene, *, progress: Progress | None = None) -> RunResult
             stage(f"transient ({path})", functools.partial(simulate, scene, path))
             for path in req.paths
         )
+        # the comparison takes these runs instead of repeating them (same path and request)
+        made = {
+            (path, req): (res, seconds[f"transient ({path})"])
+            for path, res in zip(req.paths, transients, strict=True)
+        }
         if "direct" in req.paths and "modal" in req.paths:
-            comparison = stage("compare", lambda: compare(scene, grid=REPORT_GRID))
+            comparison = stage("compare", lambda: compare(scene, grid=REPORT_GRID, reuse=made))
         stability = stage("stability", lambda: _stability(scene))
     return RunResult(
         scene=scene,

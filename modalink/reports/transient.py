@@ -82,7 +82,8 @@ def plot_histories(
             f"Newmark {res0.parameters}, dt = {res0.dt:g} s"
         )
         fig.text(0.01, 0.005, note, fontsize=6.5, alpha=0.85, wrap=True)
-        fig.tight_layout(rect=(0, 0.04, 1, 1))
+        # fixed margins: tight_layout measured every tick label and took 0.4 s of a 0.66 s plot
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.1, top=0.9, hspace=0.08)
         target = Path(path)
         with atomic_path(target) as tmp:
             fig.savefig(tmp, format="png")
