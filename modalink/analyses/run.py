@@ -81,7 +81,9 @@ class RunResult:
                 "angles_deg": self.sweep.angles_deg.tolist(),
                 "extremes": self.sweep.extremes(),
                 "events": [e.to_json() for e in self.sweep.events],
-                "resonances": [] if self.sweep.resonance is None else self.sweep.resonance.to_json(),
+                "resonances": (
+                    [] if self.sweep.resonance is None else self.sweep.resonance.to_json()
+                ),
             }
         if self.transients:
             doc["transients"] = [
