@@ -99,18 +99,17 @@ _EXTRAPOLATED_ORDER = 4
 #: asymptotic error estimate to be used (else the conservative estimate).
 _ORDER_SLACK = 0.5
 
-#: Reduced runs for a mechanism: the cycle basis at three sizes and Craig–Bampton at three
-#: interior-mode counts per body (set :attr:`CompareGrid.reduced` to this when the reduced path
-#: is available).
+#: Reduced runs for a mechanism (the default of :attr:`CompareGrid.reduced`): the cycle basis
+#: at three sizes and Craig–Bampton at three interior-mode counts per body (on the paper scene
+#: their reduction errors span ~1e-1 to ~1e-4, docs/theory.md §9).
 REDUCED_RUNS: tuple[ReducedOptions, ...] = (
-    ReducedOptions(method="cycle-basis", size=10),
     ReducedOptions(method="cycle-basis", size=20),
-    ReducedOptions(method="cycle-basis", size=40),
-    ReducedOptions(method="craig-bampton", interior_modes=2),
+    ReducedOptions(method="cycle-basis", size=50),
+    ReducedOptions(method="cycle-basis", size=70),
     ReducedOptions(method="craig-bampton", interior_modes=4),
     ReducedOptions(method="craig-bampton", interior_modes=8),
+    ReducedOptions(method="craig-bampton", interior_modes=16),
 )
-
 
 #: The force-error fields of a run, in the JSON when the runs carry forces.
 _FORCE_FIELDS = (
@@ -147,11 +146,12 @@ class CompareGrid:
         Direct integrators. A conditionally stable integrator above its limit is recorded as
         refused; a mechanism skips ``"central-difference"``, which its stepper does not support.
     reduced
-        Options of the reduced runs (mechanisms only; :data:`REDUCED_RUNS` is a useful set).
+        Options of the reduced runs (mechanisms only; default :data:`REDUCED_RUNS`).
     reduced_dt_factors
-        Time steps of the reduced runs, as multiples of the scene's Δt. Their reduction error
-        is measured where a direct Newmark run at the same step exists (Δt and the reference's
-        Δt/2, Δt/4, ...).
+        Time steps of the reduced runs, as multiples of the scene's Δt (default Δt and Δt/4,
+        where the reference has a direct Newmark run, so both have a reduction error). Their
+        reduction error is measured where a direct Newmark run at the same step exists (Δt and
+        the reference's Δt/2, Δt/4, ...).
     duration
         Time span (s) compared; ``None``: the scene's (its duration or its revolutions).
     revolutions
@@ -173,8 +173,8 @@ class CompareGrid:
     modal_dt_factors: tuple[float, ...] = (1.0,)
     dt_factors: tuple[float, ...] = (1.0, 2.0, 4.0)
     integrators: tuple[DirectIntegrator, ...] = INTEGRATORS
-    reduced: tuple[ReducedOptions, ...] = ()
-    reduced_dt_factors: tuple[float, ...] = (1.0, 0.125, 0.03125)
+    reduced: tuple[ReducedOptions, ...] = REDUCED_RUNS
+    reduced_dt_factors: tuple[float, ...] = (1.0, 0.25)
     duration: float | None = None
     revolutions: float | None = None
     certify: float = 1e-4
@@ -205,13 +205,15 @@ class CompareGrid:
 #: A lighter grid for the report of ``modalink run``: the reference to Δt/4 only (on the paper
 #: scene it certifies 1e-2, estimate 1.4e-3, at half the reference's cost), the direct Newmark
 #: runs at Δt, 2Δt, 4Δt (and the reference's own), the modal run with the scene's 20 modes and
-#: static correction, and the reduced runs (add them here when the path exists).
-#: ``modalink compare`` runs the full grid.
+#: static correction, and one reduced run of each method at Δt (cycle basis of 50, Craig–Bampton
+#: with 8 interior modes per body). ``modalink compare`` runs the full grid.
 REPORT_GRID = CompareGrid(
     modal_counts=(20,),
     static_correction=(True,),
     integrators=("newmark",),
     max_reference_divisor=4,
+    reduced=(REDUCED_RUNS[1], REDUCED_RUNS[4]),
+    reduced_dt_factors=(1.0,),
 )
 
 

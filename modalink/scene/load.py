@@ -1043,7 +1043,7 @@ class _SceneBuilder:
     def _reduced(self, t: _Table) -> ReducedOptions:
         rt = t.table("reduced")
         method = rt.string("method", REDUCTION_METHODS[0], choices=REDUCTION_METHODS)
-        size_raw = rt.raw("size", None if rt.has("tolerance") else 30)
+        size_raw = rt.raw("size", None if rt.has("tolerance") else 50)
         if (
             size_raw is not None
             and size_raw != "all"

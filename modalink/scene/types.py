@@ -365,7 +365,7 @@ class ReducedOptions:
     """
 
     method: ReductionMethod = "cycle-basis"
-    size: int | Literal["all"] | None = 30
+    size: int | Literal["all"] | None = 50
     tolerance: float = 1e-6
     samples: int = 24
     interior_modes: int | Literal["all"] = 8
