@@ -337,7 +337,11 @@ def test_refused_and_skipped(frame, paper):
     assert "conditionally stable" in skipped[0]  # and why
     assert "skipped modal integration 'exact' (" in skipped[1]
     assert "fixed structure" in skipped[1]
-    assert not any("skipped" in n for n in frame.notes)  # a fixed structure skips nothing
+    # a fixed structure skips only the default grid's reduced runs (a mechanism's path), and
+    # says so
+    frame_skipped = [n for n in frame.notes if "skipped" in n]
+    assert len(frame_skipped) == 1
+    assert "fixed structure: skipped the reduced runs" in frame_skipped[0]
     assert paper.revolutions == pytest.approx(0.1, rel=1e-3)
 
 
@@ -572,8 +576,12 @@ def test_json_interface_keys(frame, paper):
                       "time_step_error"}  # fmt: skip
         direct_keys = {"path", "integrator", "dt", "seconds", "max_abs_error", "rms_error",
                        "max_rel_error", "time_step_error"}  # fmt: skip
+        reduced_keys = {"path", "integrator", "method", "size", "offline_seconds",
+                        "online_seconds", "error_indicator", "dt", "seconds", "max_rel_error",
+                        "reduction_error", "time_step_error"}  # fmt: skip
+        keys = {"modal": modal_keys, "direct": direct_keys, "reduced": reduced_keys}
         for run in doc["runs"]:
-            assert (modal_keys if run["path"] == "modal" else direct_keys) <= set(run)
+            assert keys[run["path"]] <= set(run)
             if run["refused"] is None:
                 assert set(run["per_dof"]) == set(doc["outputs"])
         assert any(r["path"] == "modal" and r["modes"] == 10 for r in doc["runs"])

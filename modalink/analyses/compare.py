@@ -368,6 +368,7 @@ class CompareRun:
             )
         elif self.path == "reduced":
             doc.update(
+                integrator=self.integrator,
                 method=self.method,
                 size=self.size,
                 interior_modes=self.interior_modes,
