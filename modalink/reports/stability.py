@@ -147,7 +147,9 @@ def _integrator_figure(study: IntegratorStudy, field: str, ylabel: str, symlog: 
         ax.set_title(f"{ylabel} (lines: closed form; circles: simulated SDOF)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-        fig.tight_layout()
+        # fixed margins: tight_layout measures every (minor) tick label of the log axes, and
+        # was most of this figure's time (0.7 of 0.8 s)
+        fig.subplots_adjust(left=0.11, right=0.97, bottom=0.1, top=0.93)
         return _png(fig)
     finally:
         plt.close(fig)
