@@ -290,17 +290,10 @@ class ParametricModel:
         if not self.exact:
             return _assembled(self.scene, state, t)
         d = self._data
-        if state.layout.body_names != d["names"]:
-            raise InputError(
-                f"{self.scene.file}: the kinematic state's bodies {list(state.layout.body_names)} "
-                f"are not this mechanism's {list(d['names'])}"
-            )
+        rot = self._rotations(state)
         nb = d["n_bodies"]
-        rot = np.empty((nb + 1, 3, 3))
-        rot[:nb] = state.rotations
-        rot[nb] = np.eye(3)
         # R ⊗ R per body; every 3x3 sub-block R k R^T of a body's elements is one product
-        kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(nb + 1, 9, 9)
+        kron = self._kron(rot)
         with _one_blas_thread(d["n_blk"] >= _ONE_THREAD_ENTRIES):
             k_parts = [k0 if b == nb else k0 @ kron[b] for b, k0 in d["k_groups"]]
             m_parts = [m0 if b == nb else m0 @ kron[b] for b, m0 in d["m_groups"]]
@@ -362,19 +355,12 @@ class ParametricModel:
         if not self.exact:
             return _differenced(self.scene, state)
         d = self._data
-        if state.layout.body_names != d["names"]:
-            raise InputError(
-                f"{self.scene.file}: the kinematic state's bodies {list(state.layout.body_names)} "
-                f"are not this mechanism's {list(d['names'])}"
-            )
+        rot = self._rotations(state)
         nb = d["n_bodies"]
-        rot = np.empty((nb + 1, 3, 3))
-        rot[:nb] = state.rotations
-        rot[nb] = np.eye(3)
         w = np.zeros((nb + 1, 3))
         w[:nb] = np.asarray(state.angular_velocities) / state.omega
         drot = np.einsum("bij,bjk->bik", skew(w), rot)
-        kron = np.einsum("bpa,bqc->bacpq", rot, rot).reshape(nb + 1, 9, 9)
+        kron = self._kron(rot)
         dkron = (
             np.einsum("bpa,bqc->bacpq", drot, rot) + np.einsum("bpa,bqc->bacpq", rot, drot)
         ).reshape(nb + 1, 9, 9)
