@@ -311,10 +311,24 @@ def test_simulate_writes_the_loads_files_and_the_report_has_the_section(tmp_path
         comparison=None,
         stability=None,
     )
+    # the element stresses: where/when table, every step's series, the most loaded plotted
+    assert (out / "stress_direct.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| element | peak abs(σ) (MPa)" in (out / "stresses_direct.md").read_text()
+    stresses = np.loadtxt(out / "stresses_direct.csv", delimiter=",", skiprows=2)
+    assert result.peak_stress_pa is not None
+    assert stresses.shape == (len(result.time), 2 + len(result.peak_stress_pa))
+    # the CSV's per-element series peak at the JSON's peak_stress_pa (same recovery, 10 digits)
+    ids = sorted(result.peak_stress_pa)
+    np.testing.assert_allclose(
+        stresses[:, 2:].max(axis=0), [result.peak_stress_pa[e] for e in ids], rtol=1e-9
+    )
+    with np.load(out / "stresses_direct.npz") as z:
+        assert z["sigma"].shape == (len(result.time), len(z["element"]))
     write_report(run_result, report)
     page = (report / "report.html").read_text(encoding="utf-8")
     assert '<h2 id="loads">' in page
     assert "torque_direct.png" in page
+    assert "stress_direct.png" in page
 
 
 def test_modal_damping_is_left_out_and_the_run_says_so() -> None:

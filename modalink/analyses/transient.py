@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from modalink.analyses._entry import in_scene, require_choice, require_scene
 from modalink.analyses.loads import LoadRecorder, load_recovery
-from modalink.analyses.stresses import StressRecovery
+from modalink.analyses.stresses import PeakStresses, StressHistory, StressRecovery
 from modalink.assembly.configuration import Configuration, SystemMatrices, configure
 from modalink.assembly.parametric import parametric_model
 from modalink.exceptions import InputError, SceneError
@@ -190,6 +190,9 @@ class SimulationResult:
     peak_stress_pa
         With ``forces = true``: element id -> the largest extreme-fibre ``|σ|`` over the run
         (elements of a ``generic`` section, which has no fibres, are left out).
+    stress_peaks, stress_history
+        With ``forces = true``: where and when each element's peak stress occurs (piece, end,
+        fibre, step, crank angle) and every step's stresses (the files of ``simulate -o``).
     joint_moments
         With ``forces = true``: joint name -> ``(n_steps + 1, 3)`` moment on the joint's second
         body (N m, global axes; about a released hinge axis it vanishes), else ``None``.
@@ -219,6 +222,8 @@ class SimulationResult:
     drive_torque: NDArray[np.float64] | None = None
     joint_forces: dict[str, NDArray[np.float64]] | None = None
     peak_stress_pa: dict[int, float] | None = None
+    stress_peaks: PeakStresses | None = None
+    stress_history: StressHistory | None = None
     joint_moments: dict[str, NDArray[np.float64]] | None = None
     rigid_drive_torque: NDArray[np.float64] | None = None
 
@@ -437,6 +442,15 @@ def _simulate(
     loads: dict[str, Any] = {}
     extras: dict[str, Any] = {}
     config0 = configure(scene, None)
+    if req.forces and scene.mechanism is not None:
+        check_limit(
+            "memory_bytes",
+            8.0 * (n_steps + 1) * (config0.mesh.n_elements + 6 * len(scene.mechanism.joints)),
+            file=scene.file,
+            key="analysis.transient.forces",
+            detail=f"{n_steps + 1} steps x ({config0.mesh.n_elements} element stresses and the "
+            "joint forces) of 8 B",
+        )
     mats0 = config0.matrices()
     S, names = _selector(config0, mats0, req.outputs)
     with small_model_threads(mats0.n):
@@ -481,6 +495,8 @@ def _simulate(
         joint_moments=loads.get("joint_moments"),
         rigid_drive_torque=loads.get("rigid_drive_torque"),
         peak_stress_pa=loads.get("peak_stress_pa"),
+        stress_peaks=loads.get("stress_peaks"),
+        stress_history=loads.get("stress_history"),
         warnings=tuple(loads.get("warnings", ())) + tuple(extras.pop("warnings", ())),
         **extras,
     )
@@ -504,7 +520,7 @@ class _Forces:
     ) -> None:
         rayleigh = None if damping.kind == "modal" else (damping.alpha, damping.beta)
         self.loads = LoadRecorder(load_recovery(scene, model, rayleigh), state_at, n_steps)
-        self.stresses = StressRecovery.for_mechanism(model).tracker()
+        self.stresses = StressRecovery.for_mechanism(model).tracker(record=True)
         self.state_at = state_at
 
     def __call__(self, step: int, t: float, u: FloatArray, v: FloatArray, a: FloatArray) -> None:
@@ -514,8 +530,11 @@ class _Forces:
     def results(self) -> dict[str, Any]:
         out = dict(self.loads.results())
         # elements of a "generic" section have no fibres, hence no stress: left out
-        peaks = self.stresses.peaks().per_scene_element()
-        out["peak_stress_pa"] = {e: v for e, v in peaks.items() if v is not None}
+        peaks = self.stresses.peaks()
+        per_element = peaks.per_scene_element()
+        out["peak_stress_pa"] = {e: v for e, v in per_element.items() if v is not None}
+        out["stress_peaks"] = peaks
+        out["stress_history"] = self.stresses.history()
         if self.loads.recovery.note:
             out["warnings"] = (self.loads.recovery.note,)
         return out

@@ -14,7 +14,7 @@ from modalink.analyses.run import RunResult
 from modalink.analyses.sweep import SweepResult
 from modalink.assembly.configuration import configure
 from modalink.reports.files import staged_folder, write_text
-from modalink.reports.loads import crank_angles_deg, peak_joint_forces, write_loads
+from modalink.reports.loads import crank_angles_deg, most_loaded, peak_joint_forces, write_loads
 from modalink.reports.sweep import write_sweep
 from modalink.reports.transient import plot_histories, reduced_paragraph, write_simulation
 from modalink.scene.types import Scene
@@ -292,6 +292,18 @@ def _loads(scene: Scene, result: RunResult, files: dict[str, Path]) -> str:
             )
     parts.append(_img(files[f"joint_forces_png_{r.path}"].name, "joint forces"))
     parts.append(_table(["joint", "peak |F| (N)", "at θ (°)"], rows))
+    stress = files.get(f"stress_png_{r.path}")
+    if stress is not None:
+        top = most_loaded(r)
+        parts.append("<h3>Stresses</h3>" + _img(stress.name, "most loaded elements"))
+        parts.append(
+            _table(
+                ["element", "peak extreme-fibre |σ| (MPa)"],
+                [[str(e), f"{v / 1e6:.4g}"] for e, v in top],
+            )
+            + f"<p>Where and when each element peaks: "
+            f"<code>{_e(files[f'stresses_md_{r.path}'].name)}</code>.</p>"
+        )
     parts.append(
         f"<p>Data: <code>{_e(files[f'loads_csv_{r.path}'].name)}</code>, "
         f"<code>{_e(files[f'loads_md_{r.path}'].name)}</code>.</p>"

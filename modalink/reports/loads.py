@@ -4,6 +4,9 @@
 rigid-body part from the power balance) and each joint's force and moment per step;
 ``loads_<path>.md`` and ``.json`` the table of the peak joint forces (joint, |F|, crank angle);
 ``torque_<path>.png`` and ``joint_forces_<path>.png`` plot them against the crank angle.
+The element stresses: ``stresses_<path>.md`` the peak extreme-fibre stress per element (where:
+piece, end, fibre; when: step, crank angle), ``stresses_<path>.csv`` and ``.npz`` every step's
+largest |σ| per element, ``stress_<path>.png`` the most loaded elements against crank angle.
 """
 
 from __future__ import annotations
@@ -21,7 +24,68 @@ from modalink.reports.files import atomic_path, write_bytes, write_json, write_t
 from modalink.scene.types import Drive
 from modalink.vocabulary import FloatArray
 
-__all__ = ["crank_angles_deg", "loads_text", "peak_joint_forces", "write_loads"]
+__all__ = ["crank_angles_deg", "loads_text", "most_loaded", "peak_joint_forces", "write_loads"]
+
+#: elements drawn in ``stress_<path>.png`` and listed in the report
+_MOST_LOADED = 5
+
+
+def most_loaded(result: SimulationResult, count: int = _MOST_LOADED) -> list[tuple[int, float]]:
+    """The scene elements of the largest peak ``|σ|`` (Pa), largest first (at most ``count``)."""
+    peaks = result.peak_stress_pa or {}
+    return sorted(peaks.items(), key=lambda kv: -kv[1])[:count]
+
+
+def _stress_series(result: SimulationResult) -> dict[int, FloatArray]:
+    assert result.stress_history is not None
+    return result.stress_history.per_scene_element()
+
+
+def _stress_csv(result: SimulationResult, angles_deg: FloatArray) -> str:
+    series = _stress_series(result)
+    ids = sorted(series)
+    buf = io.StringIO()
+    buf.write(f"# peak |sigma| per element and step (Pa); {result.assumptions}\n")
+    buf.write(",".join(["time", "theta_deg", *(f"element_{e}" for e in ids)]) + "\n")
+    for k, t in enumerate(result.time):
+        vals = [f"{series[e][k]:.9e}" for e in ids]
+        buf.write(",".join([f"{t:.9e}", f"{angles_deg[k]:.6f}", *vals]) + "\n")
+    return buf.getvalue()
+
+
+def _stress_npz(result: SimulationResult, angles_deg: FloatArray) -> bytes:
+    assert result.stress_history is not None
+    h = result.stress_history
+    buf = io.BytesIO()
+    np.savez_compressed(
+        buf, time=result.time, theta_deg=angles_deg, sigma=h.sigma, element=h.parent
+    )
+    return buf.getvalue()
+
+
+def _plot_stress(result: SimulationResult, angles_deg: FloatArray, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    series = _stress_series(result)
+    idx = _order(angles_deg)
+    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=110)
+    try:
+        for e, _ in most_loaded(result):
+            ax.plot(angles_deg[idx], series[e][idx] / 1e6, lw=1.1, label=f"element {e}")
+        ax.set_xlabel("crank angle θ (deg), last revolution")
+        ax.set_ylabel("largest extreme-fibre |σ| (MPa)")
+        ax.set_title(f"The most loaded elements ({result.path} path)", fontsize=11)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, ncol=5)
+        fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.9)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)
+    return path
 
 
 def crank_angles_deg(result: SimulationResult, drive: Drive) -> FloatArray:
@@ -227,8 +291,9 @@ def write_loads(result: SimulationResult, out_dir: str | Path, drive: Drive) -> 
     Returns
     -------
     dict
-        ``loads_csv``, ``loads_npz``, ``loads_md``, ``loads_json``, ``joint_forces_png`` and,
-        with a drive torque, ``torque_png``.
+        ``loads_csv``, ``loads_npz``, ``loads_md``, ``loads_json``, ``joint_forces_png``,
+        with a drive torque ``torque_png``, and with the element stresses ``stresses_md``,
+        ``stresses_csv``, ``stresses_npz`` and ``stress_png``.
     """
     if result.joint_forces is None:
         return {}
@@ -245,4 +310,11 @@ def write_loads(result: SimulationResult, out_dir: str | Path, drive: Drive) -> 
     }
     if result.drive_torque is not None:
         files["torque_png"] = _plot_torque(result, angles, out / f"torque_{result.path}.png")
+    if result.stress_peaks is not None and result.stress_history is not None:
+        st = f"stresses_{result.path}"
+        files["stresses_md"] = write_text(out / f"{st}.md", result.stress_peaks.to_markdown())
+        files["stresses_csv"] = write_text(out / f"{st}.csv", _stress_csv(result, angles))
+        files["stresses_npz"] = write_bytes(out / f"{st}.npz", _stress_npz(result, angles))
+        if most_loaded(result):
+            files["stress_png"] = _plot_stress(result, angles, out / f"stress_{result.path}.png")
     return files
