@@ -501,3 +501,42 @@ def test_sparse_body_reduction_equals_the_dense_one(monkeypatch: pytest.MonkeyPa
         V = sparse.basis(state)
         full = model.at(state)
         assert np.max(np.abs(b.K - V.T @ full.K @ V)) <= 2e-12 * np.max(np.abs(b.K))
+
+
+# ----------------------------------------------------------------------------- the reduced path
+
+
+def test_simulate_reduced_path_runs_craig_bampton_and_equals_direct_with_every_mode() -> None:
+    """``simulate(scene, "reduced")`` with ``method = "craig-bampton"``: the wiring of the path.
+
+    A quarter revolution of the paper scene, every output at every step, against the direct
+    path of the same request: with every interior mode the same discrete equations (the
+    bound and its reason as in the transient test above); ``basis`` names the method and the
+    size (every free DOF), the indicator is at round-off and raises no warning.
+    """
+    from modalink.analyses.transient import simulate
+
+    scene = _with_transient("newmark")
+    req = scene.analysis.transient
+    assert req is not None
+    req = dataclasses.replace(
+        req, revolutions=0.25, outputs=load_scene(PAPER).analysis.transient.outputs
+    )  # type: ignore[union-attr]
+    every = dataclasses.replace(
+        req, reduced=ReducedOptions(method="craig-bampton", interior_modes="all")
+    )
+    direct = simulate(scene, "direct", request=req)
+    reduced = simulate(scene, "reduced", request=every)
+    assert reduced.basis is not None
+    assert reduced.basis["method"] == "craig-bampton"
+    assert reduced.basis["size"] == parametric_model(scene).n
+    for key, values in direct.series.items():
+        peak = np.max(np.abs(values))
+        assert np.max(np.abs(reduced.series[key] - values)) <= 1e-9 * peak
+    assert reduced.error_indicator is not None
+    assert reduced.error_indicator < 1e-6
+    assert not reduced.warnings
+    # HHT asked by the request (not the scene) is refused by the stepper, naming the file
+    hht = dataclasses.replace(every, integrator="hht")
+    with pytest.raises(InputError, match=r"cb_hht\.toml: analysis\.transient: .*Newmark only"):
+        simulate(scene, "reduced", request=hht)
