@@ -540,3 +540,29 @@ def test_simulate_reduced_path_runs_craig_bampton_and_equals_direct_with_every_m
     hht = dataclasses.replace(every, integrator="hht")
     with pytest.raises(InputError, match=r"cb_hht\.toml: analysis\.transient: .*Newmark only"):
         simulate(scene, "reduced", request=hht)
+
+
+@pytest.mark.parametrize("k", [4, 16])
+def test_indicator_tracks_the_craig_bampton_error(k: int) -> None:
+    """The indicator against the true reduction error, paper scene, one revolution.
+
+    The issue's acceptance: within a factor 10 of the true error. Measured error / indicator
+    0.23 (k = 4) and 0.13 (k = 16): the indicator, which sees the transfer's defect through
+    the Newmark relations from the previous full state (docs/theory.md §9.3), errs on the
+    safe side. Without that term it was 2e-11 for an error of 1e-4 at k = 16.
+    """
+    from modalink.analyses.transient import simulate
+
+    scene = load_scene(PAPER)
+    req = scene.analysis.transient
+    assert req is not None
+    req = dataclasses.replace(req, revolutions=1.0)
+    direct = simulate(scene, "direct", request=req)
+    opts = ReducedOptions(method="craig-bampton", interior_modes=k)
+    reduced = simulate(scene, "reduced", request=dataclasses.replace(req, reduced=opts))
+    error = max(
+        float(np.max(np.abs(reduced.series[key] - v)) / np.max(np.abs(v)))
+        for key, v in direct.series.items()
+    )
+    assert reduced.error_indicator is not None
+    assert 0.1 <= error / reduced.error_indicator <= 10.0, (error, reduced.error_indicator)

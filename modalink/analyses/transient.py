@@ -50,7 +50,7 @@ from modalink.solvers.time import (
     modal_damping_matrix,
     rayleigh_from_ratios,
 )
-from modalink.solvers.time.newmark import NewmarkFamily
+from modalink.solvers.time.newmark import NewmarkConstants, NewmarkFamily
 from modalink.solvers.time.varying import (
     DENSE_MAX_DOFS,
     ModalBasis,
@@ -782,6 +782,7 @@ def _reduced_path(
     # the indicator at sampled steps, from the full model at the reduced states (and the
     # outputs S V(θ) q when the basis turns with the configuration)
     sampled = indicator_steps(n_steps)
+    newmark = NewmarkConstants.of(beta, gamma, req.dt)
     worst = np.zeros(S.shape[0])
     outputs: list[FloatArray] = []
     last: list[Any] = [None]
@@ -807,6 +808,15 @@ def _reduced_path(
         if step in sampled and prev is not None:
             t0 = time.perf_counter()
             new = end(state, t, q, qd, qdd)
+            if varying:
+                # the full discrete equations link the new state to the previous FULL state
+                # (the direct path carries U, U̇, Ü unchanged), not to its transfer into the new
+                # basis: U̇₁, Ü₁ from Newmark's relations with U₀ = V(θ₀) q₀, so the residual
+                # also sees what the transfer does not carry (Newmark only, as the transfer)
+                p_state, _, p_q, p_qd, p_qdd = prev
+                Vo = rm.basis(p_state)
+                v1, a1 = newmark.advance(Vo @ p_q, Vo @ p_qd, Vo @ p_qdd, new.u)
+                new = BalanceState(new.matrices, new.u, v1, a1)
             old = end(*prev) if (alpha_f or alpha_m) else None
             e = residual_displacement(new, old, alpha_m, alpha_f, rayleigh)
             np.maximum(worst, np.abs(S_dense @ e), out=worst)
