@@ -30,6 +30,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
 
+from modalink.analyses import parallel
 from modalink.analyses._entry import (
     in_scene,
     require_choice,
@@ -131,6 +132,9 @@ class SweepResult:
         How it was computed and what the model assumes.
     resonance
         The tracked curves against the crank-order lines (:mod:`modalink.analyses.resonance`).
+    processes
+        How many processes shared the positions (``mpiexec -n P``; 1 in a serial run,
+        :mod:`modalink.analyses.parallel`).
     """
 
     angles_deg: NDArray[np.float64]
@@ -151,6 +155,7 @@ class SweepResult:
     warm_start: bool
     assumptions: str
     resonance: ResonanceMap | None = None
+    processes: int = 1
 
     @property
     def count(self) -> int:
@@ -179,6 +184,7 @@ class SweepResult:
             "solver": self.solver,
             "warm_start": self.warm_start,
             "assumptions": self.assumptions,
+            "processes": self.processes,
             **self._resonance_json(),
         }
 
@@ -389,6 +395,32 @@ def sweep(
     return dataclasses.replace(result, resonance=found)
 
 
+@dataclass(frozen=True)
+class _Position:
+    """What one crank position's solve gives the tracking (shared between processes).
+
+    ``link`` is the ``(p, p)`` mass-weighted MAC of the previous position's modes against
+    this position's (with this position's M); ``None`` at the first position of an arc.
+    """
+
+    frequencies_hz: NDArray[np.float64]
+    slopes: NDArray[np.float64]
+    shapes: NDArray[np.float64]
+    link: NDArray[np.float64] | None
+    iterations: int
+    eigen_seconds: float
+    model_seconds: float
+    kinematics_seconds: float
+    max_residual: float
+    sturm_ok: bool
+
+
+def _arcs(n_ang: int, processes: int) -> list[range]:
+    """``processes`` contiguous arcs of positions, their lengths differing by at most one."""
+    bounds = [(n_ang * r) // processes for r in range(processes + 1)]
+    return [range(bounds[r], bounds[r + 1]) for r in range(processes)]
+
+
 def _sweep_loop(
     scene: Scene,
     model: ParametricModel,
@@ -403,34 +435,74 @@ def _sweep_loop(
     progress: Progress | None,
     t0: float,
 ) -> SweepResult:
-    n_ang = len(angles)
-    tracked = np.full((n_ang, count), np.nan)
-    sorted_f = np.full((n_ang, count), np.nan)
-    slopes = np.full((n_ang, count), np.nan)
-    track_mac = np.ones(n_ang)
-    order = np.zeros((n_ang, count), dtype=np.int64)
-    iterations = np.zeros(n_ang, dtype=np.int64)
-    eigen_seconds = np.zeros(n_ang)
-    model_seconds = np.zeros(n_ang)
-    kin_seconds = np.zeros(n_ang)
-    max_res = np.zeros(n_ang)
-    sturm = np.zeros(n_ang, dtype=bool)
-    track_index = np.arange(count)  # current sorted index of each tracked curve
+    comm = parallel.world()
+    processes = 1 if comm is None else int(comm.Get_size())
+    me = 0 if comm is None else int(comm.Get_rank())
+    arc = _arcs(len(angles), processes)[me]
+
+    def solve() -> tuple[list[_Position], Any]:
+        return _solve_arc(
+            scene, model, angles, states, arc, count, guard, solver, warm_start, tolerance,
+            rng, progress if me == 0 else None,
+        )  # fmt: skip
+
+    solved, first_M = parallel.collectively(comm, solve)
+    if comm is None:
+        gathered = solved
+    else:
+        # the MAC across the arcs' boundaries: the last modes of the arc before, this arc's
+        # first position's M
+        lasts = comm.allgather(solved[-1].shapes if solved else None)
+        before = next((s for s in reversed(lasts[:me]) if s is not None), None)
+        if solved and before is not None:
+            solved[0] = dataclasses.replace(solved[0], link=mac(before, solved[0].shapes, first_M))
+        parts = comm.gather(solved, root=0)
+        gathered = [p for part in parts for p in part] if me == 0 else []
+    result = _track(scene, angles, gathered, count, solver, warm_start, t0) if me == 0 else None
+    if comm is not None:
+        result = comm.bcast(result, root=0)
+    assert result is not None
+    return dataclasses.replace(result, processes=processes)
+
+
+def _solve_arc(
+    scene: Scene,
+    model: ParametricModel,
+    angles: NDArray[np.float64],
+    states: Iterator[KinematicState],
+    arc: range,
+    count: int,
+    guard: int,
+    solver: SolverName,
+    warm_start: bool,
+    tolerance: float,
+    rng: np.random.Generator,
+    progress: Progress | None,
+) -> tuple[list[_Position], Any]:
+    """The modes and slopes of the positions ``arc`` (warm-started within it), and its first M.
+
+    Every process runs the kinematics from the first position (the rigid solution continues
+    from one position to the next, so every arc sees the serial run's branch) and the model's
+    checks at the first position, as the serial run does.
+    """
+    out: list[_Position] = []
+    first_M: Any = None
     prev_shapes: NDArray[np.float64] | None = None
     older_shapes: NDArray[np.float64] | None = None
-    history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
     finite = 0
-    for k in range(n_ang):
+    for k in range(arc.stop):
         tk = time.perf_counter()
         state = next(states)
         tm = time.perf_counter()
-        kin_seconds[k] = tm - tk
+        kin_seconds = tm - tk
         if k == 0:
             # the model's checks once (massless DOFs do not change when the bodies turn)
             first = configure(scene, math.radians(float(angles[0])), state)
             checked = first.matrices(check=True)
             finite = checked.n - checked.massless_dofs
             tm = time.perf_counter()
+        if k < arc.start:
+            continue
         mats = model.at(state)
         # without the pattern's explicit zeros (entries that vanish at this position): they
         # mislead SuperLU's pivoting (10x the fill at 1e4 DOFs, solvers.time.varying._factor)
@@ -443,7 +515,7 @@ def _sweep_loop(
                 f"{scene.file}: count {count} exceeds the {finite} finite modes of the model"
             )
         te = time.perf_counter()
-        model_seconds[k] = te - tm
+        model_seconds = te - tm
         start = None
         if warm_start and prev_shapes is not None:
             start = _predicted_start(prev_shapes, older_shapes, M)
@@ -457,26 +529,61 @@ def _sweep_loop(
         shapes = np.asarray(modes.shapes)
         deriv = model.derivatives(state)
         slope = frequency_slopes(modes.eigenvalues, shapes, deriv.K, deriv.M)
-        model_seconds[k] += time.perf_counter() - td
-        if prev_shapes is not None:
-            m = mac(history[-1], shapes, M)  # (count, p)
+        model_seconds += time.perf_counter() - td
+        link = None if prev_shapes is None else mac(prev_shapes, shapes, M)  # (p, p)
+        if k == arc.start:
+            first_M = M
+        older_shapes, prev_shapes = prev_shapes, shapes
+        cert = modes.certificate
+        out.append(
+            _Position(
+                frequencies_hz=np.asarray(modes.frequencies_hz),
+                slopes=np.asarray(slope),
+                shapes=shapes,
+                link=link,
+                iterations=int(cert.iterations),
+                eigen_seconds=cert.seconds + cert.certify_seconds,
+                model_seconds=model_seconds,
+                kinematics_seconds=kin_seconds,
+                max_residual=float(cert.max_relative_residual),
+                sturm_ok=bool(cert.sturm_ok),
+            )
+        )
+        if progress is not None:
+            progress(k + 1, arc.stop)
+    return out, first_M
+
+
+def _track(
+    scene: Scene,
+    angles: NDArray[np.float64],
+    solved: list[_Position],
+    count: int,
+    solver: SolverName,
+    warm_start: bool,
+    t0: float,
+) -> SweepResult:
+    """The tracked curves, their events and the certificates of every position, in order."""
+    n_ang = len(angles)
+    tracked = np.full((n_ang, count), np.nan)
+    sorted_f = np.full((n_ang, count), np.nan)
+    slopes = np.full((n_ang, count), np.nan)
+    track_mac = np.ones(n_ang)
+    order = np.zeros((n_ang, count), dtype=np.int64)
+    track_index = np.arange(count)  # current sorted index of each tracked curve
+    history: list[NDArray[np.float64]] = []  # per angle: shapes of tracked curves
+    for k, pos in enumerate(solved):
+        if k > 0:
+            assert pos.link is not None
+            m = pos.link[track_index]  # (count, p): the tracked curves' shapes against these
             rows, cols = scipy.optimize.linear_sum_assignment(-m)
             track_index = cols[np.argsort(rows)]
             track_mac[k] = float(m[np.arange(count), track_index].min())
-        freqs = np.asarray(modes.frequencies_hz)
         order[k] = track_index
-        tracked[k] = freqs[track_index]
-        slopes[k] = slope[track_index]
-        sorted_f[k] = freqs[:count]
-        history.append(shapes[:, track_index])
-        older_shapes, prev_shapes = prev_shapes, shapes
-        cert = modes.certificate
-        iterations[k] = cert.iterations
-        eigen_seconds[k] = cert.seconds + cert.certify_seconds
-        max_res[k] = cert.max_relative_residual
-        sturm[k] = cert.sturm_ok
-        if progress is not None:
-            progress(k + 1, n_ang)
+        tracked[k] = pos.frequencies_hz[track_index]
+        slopes[k] = pos.slopes[track_index]
+        sorted_f[k] = pos.frequencies_hz[:count]
+        history.append(pos.shapes[:, track_index])
 
     events = _events(angles, tracked, history)
     return SweepResult(
@@ -487,12 +594,12 @@ def _sweep_loop(
         track_mac=frozen(track_mac),
         events=events,
         slopes_hz_per_deg=frozen(slopes),
-        iterations=frozen(iterations, dtype=np.int64),
-        eigen_seconds=frozen(eigen_seconds),
-        model_seconds=frozen(model_seconds),
-        kinematics_seconds=frozen(kin_seconds),
-        max_residual=frozen(max_res),
-        sturm_ok=frozen(sturm, dtype=bool),
+        iterations=frozen([p.iterations for p in solved], dtype=np.int64),
+        eigen_seconds=frozen([p.eigen_seconds for p in solved]),
+        model_seconds=frozen([p.model_seconds for p in solved]),
+        kinematics_seconds=frozen([p.kinematics_seconds for p in solved]),
+        max_residual=frozen([p.max_residual for p in solved]),
+        sturm_ok=frozen([p.sturm_ok for p in solved], dtype=bool),
         seconds=time.perf_counter() - t0,
         solver=solver,
         warm_start=warm_start,

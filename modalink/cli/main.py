@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
+from modalink.analyses import parallel
 from modalink.exceptions import InputError, Interrupted, ModalinkError, NumericalError
 from modalink.reports.files import check_report_folder, json_default
 from modalink.vocabulary import DEFAULT_SOLVER, PATHS, SOLVERS
@@ -201,7 +202,16 @@ def _cmd_sweep(args: argparse.Namespace) -> Outcome:
     )
     text = result.to_text()
     if args.output is not None:
-        files = write_sweep(result, args.output, title=scene.title)
+        # one process writes (atomically); every process learns whether it succeeded
+        comm = parallel.world()
+        first = comm is None or comm.Get_rank() == 0
+
+        def write() -> dict[str, Path]:
+            return write_sweep(result, args.output, title=scene.title) if first else {}
+
+        files = parallel.collectively(comm, write)
+        if comm is not None:
+            files = comm.bcast(files, root=0)
         text += "\n  wrote " + ", ".join(str(p) for p in files.values())
     return Outcome(result.to_json(), text)
 
@@ -515,6 +525,14 @@ def _failure(exc: BaseException, scene: str) -> _Failure:
     )
 
 
+def _quiet_rank() -> bool:
+    """Whether this process is one of ``mpiexec -n P``'s ranks other than 0 (it prints nothing)."""
+    try:
+        return parallel.rank() != 0
+    except ModalinkError:  # launched with P > 1 but without mpi4py: every process reports it
+        return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status.
 
@@ -548,6 +566,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     failure = _failure(exc, args.scene)
         except (KeyboardInterrupt, Interrupted) as exc:  # between the handlers' install/restore
             failure = _failure(exc, args.scene)
+    if args.command == "sweep" and _quiet_rank():
+        # mpiexec -n P: the processes end alike (same status); only rank 0 prints
+        return 0 if failure is None else failure.status
     _report_warnings(caught)
     if failure is not None:
         print(f"modalink: {failure.message}", file=sys.stderr)
