@@ -458,7 +458,12 @@ def _sweep_loop(
             solved[0] = dataclasses.replace(solved[0], link=mac(before, solved[0].shapes, first_M))
         parts = comm.gather(solved, root=0)
         gathered = [p for part in parts for p in part] if me == 0 else []
-    result = _track(scene, angles, gathered, count, solver, warm_start, t0) if me == 0 else None
+
+    def track() -> SweepResult | None:
+        return _track(scene, angles, gathered, count, solver, warm_start, t0) if me == 0 else None
+
+    # a failure of the tracking on rank 0 ends the others too (instead of leaving them waiting)
+    result = parallel.collectively(comm, track)
     if comm is not None:
         result = comm.bcast(result, root=0)
     assert result is not None
