@@ -119,10 +119,12 @@ def test_two_processes_give_the_serial_sweep() -> None:
 
 
 @needs_mpi
-def test_a_failure_on_one_process_ends_both_alike() -> None:
+def test_a_failure_on_one_process_ends_both_alike(tmp_path: Path) -> None:
     assert MPIEXEC is not None
     code = textwrap.dedent(
         """
+        import sys
+        from pathlib import Path
         from modalink.analyses import parallel
         from modalink.exceptions import NumericalError
 
@@ -135,17 +137,17 @@ def test_a_failure_on_one_process_ends_both_alike() -> None:
 
         try:
             parallel.collectively(comm, work)
+            said = "no error"
         except NumericalError as exc:
-            print("RANK", comm.Get_rank(), "NumericalError", exc, flush=True)
+            said = f"NumericalError {exc}"
+        # one file per process: the launcher may interleave the processes' stdout
+        Path(sys.argv[1], f"rank{comm.Get_rank()}").write_text(said)
         """
     )
-    done = _run([MPIEXEC, "-n", "2", sys.executable, "-c", code])
+    done = _run([MPIEXEC, "-n", "2", sys.executable, "-c", code, str(tmp_path)])
     assert done.returncode == 0, done.stderr
-    lines = sorted(line for line in done.stdout.splitlines() if line.startswith("RANK"))
-    assert lines == [
-        "RANK 0 NumericalError singular at 42 deg",
-        "RANK 1 NumericalError singular at 42 deg",
-    ]
+    said = [(tmp_path / f"rank{r}").read_text() for r in (0, 1)]
+    assert said == ["NumericalError singular at 42 deg"] * 2
 
 
 @needs_mpi
@@ -160,3 +162,17 @@ def test_bad_input_under_mpiexec_one_message_exit_2_no_output(tmp_path: Path) ->
     assert doc["key"] == "count"
     assert done.stderr.count("exceeds the") == 1
     assert not out.exists()
+
+
+@needs_mpi
+def test_only_rank_0_prints_and_writes(tmp_path: Path) -> None:
+    assert MPIEXEC is not None
+    out = tmp_path / "out"
+    command = ["sweep", SCENE, "--stop-deg", "30", "-o", str(out)]
+    done = _run([MPIEXEC, "-n", "2", sys.executable, "-m", "modalink", *command])
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count("wrote") == 1  # one summary, not one per process
+    written = json.loads((out / "sweep.json").read_text())
+    assert written["processes"] == 2
+    assert len(written["angles_deg"]) == 11  # 0, 3, ..., 30 deg
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temporary left
