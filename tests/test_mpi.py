@@ -30,7 +30,8 @@ MPIEXEC = shutil.which(
 
 def _serial_env() -> dict[str, str]:
     """The environment without any MPI launcher's variables."""
-    return {k: v for k, v in os.environ.items() if k not in parallel.SIZE_VARIABLES}
+    launcher = (*parallel.SIZE_VARIABLES, *parallel.RANK_VARIABLES)
+    return {k: v for k, v in os.environ.items() if k not in launcher}
 
 
 def _mpi_available() -> str | None:
@@ -57,6 +58,8 @@ def test_launched_size_reads_the_launchers_variables() -> None:
     assert parallel.launched_size({}) == 1
     assert parallel.launched_size({"PMI_SIZE": "4"}) == 4
     assert parallel.launched_size({"OMPI_COMM_WORLD_SIZE": "3", "PMI_SIZE": "x"}) == 3
+    assert parallel.launched_rank({}) == 0
+    assert parallel.launched_rank({"PMI_RANK": "1"}) == 1
 
 
 def test_collectively_without_mpi_is_the_work_itself() -> None:
@@ -162,6 +165,16 @@ def test_bad_input_under_mpiexec_one_message_exit_2_no_output(tmp_path: Path) ->
     assert doc["key"] == "count"
     assert done.stderr.count("exceeds the") == 1
     assert not out.exists()
+
+
+@needs_mpi
+def test_an_argument_error_under_mpiexec_is_printed_once() -> None:
+    assert MPIEXEC is not None
+    command = ["sweep", SCENE, "--count", "many", "--json"]
+    done = _run([MPIEXEC, "-n", "2", sys.executable, "-m", "modalink", *command])
+    assert done.returncode == 2
+    assert json.loads(done.stdout)["exit"] == 2  # one document, not one per process
+    assert done.stderr.count("--count") == 1
 
 
 @needs_mpi

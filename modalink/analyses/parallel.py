@@ -19,11 +19,22 @@ from typing import Any, TypeVar
 
 from modalink.exceptions import BackendMissingError, InputError, ModalinkError, NumericalError
 
-__all__ = ["SIZE_VARIABLES", "collectively", "launched_size", "rank", "size", "world"]
+__all__ = [
+    "RANK_VARIABLES",
+    "SIZE_VARIABLES",
+    "collectively",
+    "launched_rank",
+    "launched_size",
+    "rank",
+    "size",
+    "world",
+]
 
 #: Environment variables in which MPI launchers give the number of processes (MPICH's Hydra:
 #: ``PMI_SIZE`` and ``MPI_LOCALNRANKS``; Open MPI: ``OMPI_COMM_WORLD_SIZE``).
 SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MPI_LOCALNRANKS")
+#: Where they give the rank of a process.
+RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK")
 
 T = TypeVar("T")
 
@@ -44,6 +55,26 @@ def launched_size(environ: Any = None) -> int:
         except ValueError:
             continue
     return max(sizes)
+
+
+def launched_rank(environ: Any = None) -> int:
+    """The rank the launcher's environment gives this process (0 without a launcher).
+
+    Read without initialising MPI: for what must happen before (an argument error is
+    printed by rank 0 only).
+
+    Parameters
+    ----------
+    environ
+        The environment (default :data:`os.environ`).
+    """
+    env = os.environ if environ is None else environ
+    for name in RANK_VARIABLES:
+        try:
+            return int(env[name])
+        except (KeyError, ValueError):
+            continue
+    return 0
 
 
 @functools.cache

@@ -281,9 +281,12 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (exit 2), and the JSON error document after ``--json``."""
 
     json_errors = False  # set by main() when the arguments ask for --json
+    quiet = False  # set by main() on the ranks > 0 of ``mpiexec -n P modalink sweep``
 
     def error(self, message: str) -> NoReturn:
         """Print one line (and with ``--json`` one JSON document) and exit with status 2."""
+        if _Parser.quiet:
+            raise SystemExit(EXIT_INPUT)
         line = f"{self.prog}: error: {message} (see {self.prog} --help)"
         print(line, file=sys.stderr)
         if _Parser.json_errors:
@@ -548,6 +551,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
     arguments = list(sys.argv[1:] if argv is None else argv)
     _Parser.json_errors = "--json" in arguments
+    _Parser.quiet = arguments[:1] == ["sweep"] and parallel.launched_rank() != 0
     args = parser.parse_args(arguments)
     del _received[:]
     outcome: Outcome | None = None
