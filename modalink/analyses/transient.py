@@ -788,8 +788,9 @@ def _reduced_path(
     last: list[Any] = [None]
     ind_seconds = [0.0]
 
-    def end(state: Any, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> Any:
-        V = rm.basis(state)
+    def end(
+        V: FloatArray, state: Any, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray
+    ) -> BalanceState:
         return BalanceState(model.at(state, t), V @ q, V @ qd, V @ qdd)
 
     forces = None
@@ -798,23 +799,23 @@ def _reduced_path(
 
     def observe(step: int, t: float, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> None:
         state = states[1] if step else state0
+        # the basis at this position, formed once per step (only a turning basis changes)
+        V = rm.basis(state) if varying else V0
         if varying:
-            outputs.append(S_dense @ (rm.basis(state) @ q))
+            outputs.append(S_dense @ (V @ q))
         if forces is not None:
-            V = rm.basis(state)
             forces(step, t, V @ q, V @ qd, V @ qdd)
         prev = last[0]
-        last[0] = (state, t, q, qd, qdd)
+        last[0] = (V, state, t, q, qd, qdd)
         if step in sampled and prev is not None:
             t0 = time.perf_counter()
-            new = end(state, t, q, qd, qdd)
+            new = end(V, state, t, q, qd, qdd)
             if varying:
                 # the full discrete equations link the new state to the previous FULL state
                 # (the direct path carries U, U̇, Ü unchanged), not to its transfer into the new
                 # basis: U̇₁, Ü₁ from Newmark's relations with U₀ = V(θ₀) q₀, so the residual
                 # also sees what the transfer does not carry (Newmark only, as the transfer)
-                p_state, _, p_q, p_qd, p_qdd = prev
-                Vo = rm.basis(p_state)
+                Vo, _, _, p_q, p_qd, p_qdd = prev
                 v1, a1 = newmark.advance(Vo @ p_q, Vo @ p_qd, Vo @ p_qdd, new.u)
                 new = BalanceState(new.matrices, new.u, v1, a1)
             old = end(*prev) if (alpha_f or alpha_m) else None
