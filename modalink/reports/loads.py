@@ -63,31 +63,6 @@ def _stress_npz(result: SimulationResult, angles_deg: FloatArray) -> bytes:
     return buf.getvalue()
 
 
-def _plot_stress(result: SimulationResult, angles_deg: FloatArray, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    series = _stress_series(result)
-    idx = _order(angles_deg)
-    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=110)
-    try:
-        for e, _ in most_loaded(result):
-            ax.plot(angles_deg[idx], series[e][idx] / 1e6, lw=1.1, label=f"element {e}")
-        ax.set_xlabel("crank angle θ (deg), last revolution")
-        ax.set_ylabel("largest extreme-fibre |σ| (MPa)")
-        ax.set_title(f"The most loaded elements ({result.path} path)", fontsize=11)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, ncol=5)
-        fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.9)
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
-    return path
-
-
 def crank_angles_deg(result: SimulationResult, drive: Drive) -> FloatArray:
     """The crank angle θ(t) of every step, in degrees in [0, 360)."""
     t = result.time
@@ -218,62 +193,75 @@ def _order(angles_deg: FloatArray) -> NDArray[np.int64]:
     return keep[np.argsort(angles_deg[keep], kind="stable")]
 
 
-def _plot_torque(result: SimulationResult, angles_deg: FloatArray, path: Path) -> Path:
+#: one curve of a crank-angle plot: values per step, line style, width, legend label
+_Curve = tuple[FloatArray, str, float, str]
+
+
+def _crank_plot(
+    result: SimulationResult,
+    angles_deg: FloatArray,
+    path: Path,
+    curves: list[_Curve],
+    ylabel: str,
+    title: str,
+    ncol: int = 1,
+) -> Path:
+    """Curves against the crank angle over the last revolution, written atomically to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    assert result.drive_torque is not None
     idx = _order(angles_deg)
     fig, ax = plt.subplots(figsize=(9, 4.5), dpi=110)
     try:
-        ax.plot(angles_deg[idx], result.drive_torque[idx], "-", lw=1.2, label="total (KED)")
-        if result.rigid_drive_torque is not None:
-            ax.plot(
-                angles_deg[idx], result.rigid_drive_torque[idx], "--", lw=1.2,
-                label="rigid-body part (power balance)",
-            )  # fmt: skip
-            ax.plot(
-                angles_deg[idx], (result.drive_torque - result.rigid_drive_torque)[idx], ":",
-                lw=1.0, label="elastic part",
-            )  # fmt: skip
+        for values, style, lw, label in curves:
+            ax.plot(angles_deg[idx], values[idx], style, lw=lw, label=label)
         ax.set_xlabel("crank angle θ (deg), last revolution")
-        ax.set_ylabel("drive torque (N m)")
-        ax.set_title(f"Drive torque over the crank cycle ({result.path} path)", fontsize=11)
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{title} ({result.path} path)", fontsize=11)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, ncol=ncol)
         fig.tight_layout()
         with atomic_path(path) as tmp:
             fig.savefig(tmp, format="png")
     finally:
         plt.close(fig)
     return path
+
+
+def _plot_torque(result: SimulationResult, angles_deg: FloatArray, path: Path) -> Path:
+    torque = result.drive_torque
+    assert torque is not None
+    curves: list[_Curve] = [(torque, "-", 1.2, "total (KED)")]
+    rigid = result.rigid_drive_torque
+    if rigid is not None:
+        curves += [
+            (rigid, "--", 1.2, "rigid-body part (power balance)"),
+            (torque - rigid, ":", 1.0, "elastic part"),
+        ]
+    title = "Drive torque over the crank cycle"
+    return _crank_plot(result, angles_deg, path, curves, "drive torque (N m)", title)
 
 
 def _plot_forces(result: SimulationResult, angles_deg: FloatArray, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     assert result.joint_forces is not None
-    idx = _order(angles_deg)
-    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=110)
-    try:
-        for name, force in result.joint_forces.items():
-            ax.plot(angles_deg[idx], np.linalg.norm(force, axis=1)[idx], lw=1.1, label=name)
-        ax.set_xlabel("crank angle θ (deg), last revolution")
-        ax.set_ylabel("|joint force| (N)")
-        ax.set_title(f"Joint forces over the crank cycle ({result.path} path)", fontsize=11)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, ncol=4)
-        fig.tight_layout()
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
-    return path
+    curves: list[_Curve] = [
+        (np.linalg.norm(force, axis=1), "-", 1.1, name)
+        for name, force in result.joint_forces.items()
+    ]
+    title = "Joint forces over the crank cycle"
+    return _crank_plot(result, angles_deg, path, curves, "|joint force| (N)", title, ncol=4)
+
+
+def _plot_stress(result: SimulationResult, angles_deg: FloatArray, path: Path) -> Path:
+    series = _stress_series(result)
+    curves: list[_Curve] = [
+        (series[e] / 1e6, "-", 1.1, f"element {e}") for e, _ in most_loaded(result)
+    ]
+    ylabel = "largest extreme-fibre |σ| (MPa)"
+    title = "The most loaded elements"
+    return _crank_plot(result, angles_deg, path, curves, ylabel, title, ncol=5)
 
 
 def write_loads(result: SimulationResult, out_dir: str | Path, drive: Drive) -> dict[str, Path]:
