@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 
 import numpy as np
+
+#: the kinematics test scenes (tests/scenes/kinematics/)
+KINEMATICS_SCENES = Path(__file__).resolve().parent / "scenes" / "kinematics"
 
 STEEL = {"E": 2.0e11, "nu": 0.3, "rho": 7850.0}
 
@@ -88,3 +92,34 @@ def rotation_matrix(axis: Sequence[float], angle: float) -> np.ndarray:
     a = a / np.linalg.norm(a)
     k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def fourbar_links_text() -> str:
+    """The four-bar with joint B on two coincident nodes and a rigid link with an offset.
+
+    Joint B (coupler-rocker) joins node 4 of the coupler to a new node 8 of the rocker (a
+    rigid link with zero offset plus a hinge); a new coupler node 9, 0.02 m off the coupler
+    point 6, follows node 6 by a rigid link whose offset turns with the coupler: constraint
+    entries T that move with the configuration.
+    """
+    text = (KINEMATICS_SCENES / "fourbar.toml").read_text()
+    node4 = "[0.33799283376819533, 0.0, -0.29352190946486656]"
+    node7 = "7 = [0.3689964168840977, 0.0, -0.14676095473243328]\n"
+    edits = (
+        (node7, f"{node7}8 = {node4}\n9 = [0.16, 0.01, -0.26]\n"),
+        ("id = 7\nnodes = [7, 4]", "id = 7\nnodes = [7, 8]"),
+        (
+            'bodies = ["coupler", "rocker"]\nnode = 4',
+            'bodies = ["coupler", "rocker"]\nnodes = [4, 8]',
+        ),
+        ("coupler = [3, 4, 5]", "coupler = [3, 4, 5, 8]"),
+        (
+            "[mechanism.bodies]",
+            '[[elements]]\nid = 8\nnodes = [9, 4]\nsection = "bar"\nmaterial = "steel"\n\n'
+            "[[rigid_links]]\nmaster = 6\nslave = 9\n\n[mechanism.bodies]",
+        ),
+    )
+    for old, new in edits:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    return text

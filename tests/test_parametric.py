@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from builders import fourbar_links_text
 
 from modalink.analyses.transient import simulate
 from modalink.assembly import load_scene, parse_scene
@@ -71,33 +72,8 @@ time = { harmonic = { frequency_hz = 5.0, phase_deg = 30.0 } }
 
 
 def _fourbar_links() -> Scene:
-    """The four-bar with joint B on two coincident nodes and a rigid link with an offset.
-
-    Joint B (coupler-rocker) joins node 4 of the coupler to a new node 8 of the rocker (a
-    rigid link with zero offset plus a hinge); a new coupler node 9, 0.02 m off the coupler
-    point 6, follows node 6 by a rigid link whose offset turns with the coupler.
-    """
-    text = (KIN / "fourbar.toml").read_text()
-    node4 = "[0.33799283376819533, 0.0, -0.29352190946486656]"
-    node7 = "7 = [0.3689964168840977, 0.0, -0.14676095473243328]\n"
-    edits = (
-        (node7, f"{node7}8 = {node4}\n9 = [0.16, 0.01, -0.26]\n"),
-        ("id = 7\nnodes = [7, 4]", "id = 7\nnodes = [7, 8]"),
-        (
-            'bodies = ["coupler", "rocker"]\nnode = 4',
-            'bodies = ["coupler", "rocker"]\nnodes = [4, 8]',
-        ),
-        ("coupler = [3, 4, 5]", "coupler = [3, 4, 5, 8]"),
-        (
-            "[mechanism.bodies]",
-            '[[elements]]\nid = 8\nnodes = [9, 4]\nsection = "bar"\nmaterial = "steel"\n\n'
-            "[[rigid_links]]\nmaster = 6\nslave = 9\n\n[mechanism.bodies]",
-        ),
-    )
-    for old, new in edits:
-        assert text.count(old) == 1, old
-        text = text.replace(old, new)
-    return parse_scene(text, "fourbar_links.toml")
+    """The four-bar with moving constraint entries T (``builders.fourbar_links_text``)."""
+    return parse_scene(fourbar_links_text(), "fourbar_links.toml")
 
 
 SCENES = {

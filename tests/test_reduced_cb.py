@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from builders import fourbar_links_text
 
 from modalink import solve_modes
 from modalink.analyses.transient import damping_model
@@ -104,30 +105,8 @@ time = { harmonic = { frequency_hz = 3.0, phase_deg = 10.0 } }
 
 
 def _fourbar_links() -> Scene:
-    """The four-bar with joint B on two coincident nodes (a rigid link plus a hinge) and a
-    coupler node that follows the coupler point by a rigid link whose offset turns with it
-    (as ``tests/test_parametric.py`` builds it): T entries that move at the boundary."""
-    text = (KIN / "fourbar.toml").read_text()
-    node4 = "[0.33799283376819533, 0.0, -0.29352190946486656]"
-    node7 = "7 = [0.3689964168840977, 0.0, -0.14676095473243328]\n"
-    edits = (
-        (node7, f"{node7}8 = {node4}\n9 = [0.16, 0.01, -0.26]\n"),
-        ("id = 7\nnodes = [7, 4]", "id = 7\nnodes = [7, 8]"),
-        (
-            'bodies = ["coupler", "rocker"]\nnode = 4',
-            'bodies = ["coupler", "rocker"]\nnodes = [4, 8]',
-        ),
-        ("coupler = [3, 4, 5]", "coupler = [3, 4, 5, 8]"),
-        (
-            "[mechanism.bodies]",
-            '[[elements]]\nid = 8\nnodes = [9, 4]\nsection = "bar"\nmaterial = "steel"\n\n'
-            "[[rigid_links]]\nmaster = 6\nslave = 9\n\n[mechanism.bodies]",
-        ),
-    )
-    for old, new in edits:
-        assert text.count(old) == 1, old
-        text = text.replace(old, new)
-    return parse_scene(text, "fourbar_links.toml")
+    """The four-bar with moving constraint entries T (``builders.fourbar_links_text``)."""
+    return parse_scene(fourbar_links_text(), "fourbar_links.toml")
 
 
 SCENES: dict[str, Callable[[], Scene]] = {
