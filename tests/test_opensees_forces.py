@@ -12,17 +12,12 @@ different solves (measured 2.6e-12); 1e-9 is the acceptance level of issue 15.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from builders import element, header, hinge, nodes_table, support, vec
 
 import modalink
 from modalink.analyses.stresses import static_stresses
-
-REPO = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.slow
 
@@ -31,26 +26,6 @@ LOADS = {
     4: ((0.0, 80.0, 25.0), (0.0, -3.0, 0.0)),
     6: ((-60.0, 0.0, -90.0), (2.0, 0.0, 4.0)),
 }
-
-
-@pytest.fixture(scope="module")
-def ops():
-    module = pytest.importorskip(
-        "openseespy.opensees",
-        reason="openseespy is not installed (pip install openseespy): no peer to compare with",
-    )
-    yield module
-    module.wipe()
-
-
-@pytest.fixture(scope="module")
-def common():
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    try:
-        import common as module
-    finally:
-        sys.path.remove(str(REPO / "benchmarks"))
-    return module
 
 
 def _frame() -> modalink.CheckedScene:

@@ -9,7 +9,6 @@ lumped nodal masses including the full rotary-inertia blocks; the builder is
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,26 +19,6 @@ import modalink
 REPO = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.slow
-
-
-@pytest.fixture(scope="module")
-def ops():
-    module = pytest.importorskip(
-        "openseespy.opensees",
-        reason="openseespy is not installed (pip install openseespy): no peer to compare with",
-    )
-    yield module
-    module.wipe()
-
-
-@pytest.fixture(scope="module")
-def common():
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    try:
-        import common as module
-    finally:
-        sys.path.remove(str(REPO / "benchmarks"))
-    return module
 
 
 @pytest.mark.parametrize("eigen_solver", ["-genBandArpack", "-fullGenLapack"])
