@@ -30,9 +30,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 
+from modalink.assembly.assemble import local_element_matrices
 from modalink.assembly.configuration import Configuration, configure
 from modalink.assembly.mesh import Mesh, build_mesh
-from modalink.elements import beam
 from modalink.elements.forces import (
     FIBRE_NONE,
     FIBRE_RECTANGLE,
@@ -179,19 +179,7 @@ class StressRecovery:
 
     @classmethod
     def _offline(cls, scene: Scene, mesh: Mesh, element_dofs: NDArray[Any]) -> dict[str, Any]:
-        p = mesh.props
-        opts = scene.model
-        xi = mesh.coords[mesh.conn[:, 0]]
-        xj = mesh.coords[mesh.conn[:, 1]]
-        length, rot = beam.element_frames(xi, xj, mesh.vecxz)
-        k_loc = beam.stiffness_local(
-            length, p["E"], p["G"], p["A"], p["Iy"], p["Iz"], p["J"], p["Asy"], p["Asz"],
-            opts.beam_theory,
-        )  # fmt: skip
-        m_loc = beam.mass_local(
-            length, p["rho"], p["A"], p["Iy"], p["Iz"], p["Ip"], p["E"], p["G"], p["Asy"],
-            p["Asz"], opts.beam_theory, opts.mass, opts.rotary_inertia,
-        )  # fmt: skip
+        k_loc, m_loc, rot = local_element_matrices(mesh, scene.model)
         return {
             "file": scene.file,
             "parent": read_only(np.array(mesh.parent, dtype=np.int64)),

@@ -12,18 +12,19 @@ from modalink.assembly.mesh import Mesh
 from modalink.elements import beam
 from modalink.scene.types import ModelOptions, PointMass
 
-__all__ = ["assemble", "element_matrices", "point_mass_matrix"]
+__all__ = ["assemble", "element_matrices", "local_element_matrices", "point_mass_matrix"]
 
 
-def element_matrices(
+def local_element_matrices(
     mesh: Mesh, options: ModelOptions
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Global-axis stiffness and mass of every element, and their rotation matrices.
+    """Local-axis stiffness and mass of every element, and their rotation matrices.
 
     Returns
     -------
     k, m, R
-        ``(E, 12, 12)``, ``(E, 12, 12)`` and ``(E, 3, 3)`` arrays.
+        ``(E, 12, 12)``, ``(E, 12, 12)`` in each element's own axes, and the ``(E, 3, 3)``
+        frames (rows: local x, y, z in global axes).
     """
     p = mesh.props
     xi = mesh.coords[mesh.conn[:, 0]]
@@ -37,6 +38,20 @@ def element_matrices(
         length, p["rho"], p["A"], p["Iy"], p["Iz"], p["Ip"], p["E"], p["G"], p["Asy"], p["Asz"],
         options.beam_theory, options.mass, options.rotary_inertia,
     )  # fmt: skip
+    return k_loc, m_loc, rot
+
+
+def element_matrices(
+    mesh: Mesh, options: ModelOptions
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Global-axis stiffness and mass of every element, and their rotation matrices.
+
+    Returns
+    -------
+    k, m, R
+        ``(E, 12, 12)``, ``(E, 12, 12)`` and ``(E, 3, 3)`` arrays.
+    """
+    k_loc, m_loc, rot = local_element_matrices(mesh, options)
     return beam.to_global(k_loc, rot), beam.to_global(m_loc, rot), rot
 
 
